@@ -1,0 +1,92 @@
+"""The two convention profiles of the numerical contract (``CONVENTIONS.md``).
+
+==================  ===============================  =====================================
+choice              ``paper`` (default)              ``icrcpp``
+==================  ===============================  =====================================
+origin              centroid (``center_mass`` if     the mesh frame's origin ``(0, 0, 0)``
+                    watertight, else ``centroid``)
+normals             ``faces``: minus trimesh's       ``file``: the stored vertex normals,
+                    area-weighted vertex normals     already pointing inward
+centre wrench       no                               yes (the normal force comes first)
+patch metric        ``edge`` (eq. 7)                 ``euclidean``
+==================  ===============================  =====================================
+
+Every choice is also its own option: ``Conventions.from_profile("icrcpp", patch_metric="edge")``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from typing import Any, Literal
+
+import numpy as np
+
+from .exceptions import InputError
+
+__all__ = ["Conventions", "PROFILES", "parse_origin"]
+
+OriginSpec = Literal["centroid", "zero"] | tuple[float, float, float]
+NormalsSpec = Literal["faces", "file"]
+PatchMetric = Literal["edge", "euclidean"]
+
+
+@dataclass(frozen=True)
+class Conventions:
+    """Every choice of the contract that changes a region."""
+
+    profile: str = "paper"
+    origin: Any = "centroid"  # "centroid", "zero" or a 3-vector
+    normals: str = "faces"  # "faces" or "file"
+    center_wrench: bool = False
+    patch_metric: str = "edge"  # "edge" or "euclidean"
+
+    def __post_init__(self) -> None:
+        if self.normals not in ("faces", "file"):
+            raise InputError(f"normals must be 'faces' or 'file', not {self.normals!r}")
+        if self.patch_metric not in ("edge", "euclidean"):
+            raise InputError(
+                f"patch metric must be 'edge' or 'euclidean', not {self.patch_metric!r}"
+            )
+        if not (isinstance(self.origin, str) and self.origin in ("centroid", "zero")):
+            object.__setattr__(self, "origin", parse_origin(self.origin))
+
+    @classmethod
+    def from_profile(cls, profile: str = "paper", **overrides: Any) -> Conventions:
+        """The named profile, with any choice overridden (``None`` keeps the profile's)."""
+        if profile not in PROFILES:
+            raise InputError(f"unknown conventions profile {profile!r}; use one of {sorted(PROFILES)}")
+        base = PROFILES[profile]
+        overrides = {k: v for k, v in overrides.items() if v is not None}
+        return replace(base, **overrides) if overrides else base
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        if isinstance(self.origin, tuple):
+            d["origin"] = list(self.origin)
+        return d
+
+
+def parse_origin(value: Any) -> Any:
+    """``"centroid"``, ``"zero"``, a 3-sequence, or ``"x,y,z"`` -> a normalised origin spec."""
+    if isinstance(value, str):
+        v = value.strip().lower()
+        if v in ("centroid", "zero"):
+            return v
+        if v in ("0", "origin"):
+            return "zero"
+        parts = v.split(",")
+    else:
+        parts = list(value)
+    try:
+        xyz = tuple(float(p) for p in parts)
+    except (TypeError, ValueError):
+        raise InputError(f"origin must be 'centroid', 'zero' or 'x,y,z', not {value!r}") from None
+    if len(xyz) != 3 or not np.all(np.isfinite(xyz)):
+        raise InputError(f"origin must be three finite numbers, not {value!r}")
+    return xyz
+
+
+PROFILES: dict[str, Conventions] = {
+    "paper": Conventions("paper", "centroid", "faces", False, "edge"),
+    "icrcpp": Conventions("icrcpp", "zero", "file", True, "euclidean"),
+}

@@ -1,0 +1,258 @@
+"""Inclusion tests: does a contact point (or a patch) fill a search zone?
+
+Four tests, selectable by name, nest as
+
+.. math:: \\text{simple} \\subseteq \\text{exact} \\subseteq \\text{exact-patch},
+          \\qquad \\text{exact} \\subseteq \\text{coulomb}
+
+as region sets, because each admits more wrenches than the one before:
+
+``simple`` (Corollary 1, icrcpp ``Primitive``)
+    some primitive wrench ``w_l(s)`` lies in ``S(v)``. Vectorised over points and zones.
+``exact`` (Proposition 1, icrcpp ``Convex_Combination``)
+    ``conv(W[s])`` meets ``S(v)``: an LP feasibility problem in the convex weights. ``simple`` and
+    a per-constraint necessary test (``max_l a_j . w_l >= rho_j`` for every ``j``) run first; only
+    undecided pairs reach the solver.
+``exact-patch``
+    ``conv(W[P(z)])`` meets ``S(v)``: a force anywhere in the patch, not at one point.
+``coulomb``
+    the circular cone's disc ``{f : n.f = cos a, ||f - (n.f) n|| <= sin a}`` (with the centre
+    wrench: its hull with ``n``) mapped to wrenches meets ``S(v)``: an SOCP. The L-gon is inscribed
+    in the disc, so ``exact`` implies ``coulomb``.
+
+Every guarantee is one-sided: a point that passes is certified (the zone holds a wrench of that
+contact, so the substituted grasp still contains the TWS); a failed or unsolved problem counts as
+*not filled*, which only makes a region smaller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .backends.problem import LinearProgram, SecondOrderConeProgram, SOCone
+from .exceptions import InputError
+from .zones import SearchZones
+
+__all__ = [
+    "INCLUSION_TESTS",
+    "InclusionStats",
+    "simple_fill",
+    "necessary_fill",
+    "build_inclusion_lp",
+    "build_coulomb_socp",
+    "coulomb_support",
+]
+
+INCLUSION_TESTS = ("simple", "exact", "exact-patch", "coulomb")
+
+#: Progressive rounds of :func:`simple_fill` before the remaining pairs are checked in full.
+_PROGRESSIVE_ROUNDS = 6
+
+
+@dataclass
+class InclusionStats:
+    """How many (point, zone) pairs each filter decided."""
+
+    simple: int = 0
+    necessary: int = 0
+    solved: int = 0
+    feasible: int = 0
+    unsolved: int = 0
+    solve_s: float = 0.0
+    by_status: dict[str, int] = field(default_factory=dict)
+
+    def merge(self, other: InclusionStats) -> None:
+        for k in ("simple", "necessary", "solved", "feasible", "unsolved", "solve_s"):
+            setattr(self, k, getattr(self, k) + getattr(other, k))
+        for k, v in other.by_status.items():
+            self.by_status[k] = self.by_status.get(k, 0) + v
+
+
+def _sub_zones(zones: SearchZones, zsel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    sub = zones.facets[zsel]
+    return sub.indptr, sub.indices
+
+
+def simple_fill(
+    Wp: np.ndarray, zones: SearchZones, zsel: np.ndarray, slack: float = 0.0
+) -> np.ndarray:
+    """Corollary 1 for many points and zones at once.
+
+    Parameters
+    ----------
+    Wp : (B, K, 6) float
+        Primitive wrenches of ``B`` points.
+    zones : SearchZones
+    zsel : (nz,) int
+        The zones to test.
+    slack : float
+        A constraint counts as met when ``a . w - rho >= slack`` (0, as in icrcpp).
+
+    Returns
+    -------
+    (B, nz) bool: ``out[b, i]`` when some wrench of point ``b`` lies in zone ``zsel[i]``.
+    """
+    B, K, _ = Wp.shape
+    nz = len(zsel)
+    out = np.zeros((B, nz), dtype=bool)
+    if B == 0 or nz == 0:
+        return out
+    indptr, indices = _sub_zones(zones, zsel)
+    deg = np.diff(indptr)
+    Wf = Wp.reshape(-1, 6)
+    A, rho = zones.A, zones.rho
+    # pairs (zone i, wrench q): progressively drop a pair at its first violated constraint
+    zi = np.repeat(np.arange(nz), B * K)
+    wq = np.tile(np.arange(B * K), nz)
+    for k in range(_PROGRESSIVE_ROUNDS):
+        if zi.size == 0:
+            break
+        done = deg[zi] <= k
+        if done.any():
+            out[wq[done] // K, zi[done]] = True
+            zi, wq = zi[~done], wq[~done]
+        j = indices[indptr[zi] + k]
+        ok = np.einsum("ij,ij->i", A[j], Wf[wq]) - rho[j] >= slack
+        zi, wq = zi[ok], wq[ok]
+    if zi.size:
+        # the few pairs still alive: check every remaining constraint at once
+        start = indptr[zi] + _PROGRESSIVE_ROUNDS
+        count = np.maximum(indptr[zi + 1] - start, 0)
+        full = count == 0
+        out[wq[full] // K, zi[full]] = True
+        zi, wq, start, count = zi[~full], wq[~full], start[~full], count[~full]
+        if zi.size:
+            pair = np.repeat(np.arange(len(zi)), count)
+            offs = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+            j = indices[start[pair] + offs]
+            val = np.einsum("ij,ij->i", A[j], Wf[wq[pair]]) - rho[j]
+            worst = np.full(len(zi), np.inf)
+            np.minimum.at(worst, pair, val)
+            good = worst >= slack
+            out[wq[good] // K, zi[good]] = True
+    return out
+
+
+def necessary_fill(
+    Wp: np.ndarray, zones: SearchZones, zsel: np.ndarray, slack: float = 0.0
+) -> np.ndarray:
+    """Per-constraint necessary test: ``max_l a_j . w_l >= rho_j`` for every ``j`` of the zone.
+
+    ``Wp : (B, K, 6)``; returns ``(B, nz)`` bool. False proves ``conv(W[s])`` misses the zone.
+    """
+    B, K, _ = Wp.shape
+    nz = len(zsel)
+    indptr, indices = _sub_zones(zones, zsel)
+    used, inv = np.unique(indices, return_inverse=True)
+    # best value of each used facet over each point's wrenches: (nused, B)
+    vals = (zones.A[used] @ Wp.reshape(-1, 6).T).reshape(len(used), B, K).max(axis=2)
+    vals -= zones.rho[used][:, None]
+    ok = vals[inv] >= slack  # (nnz, B)
+    out = np.ones((B, nz), dtype=bool)
+    deg = np.diff(indptr)
+    has = deg > 0
+    if has.any():
+        bad = np.add.reduceat((~ok).astype(np.int32), indptr[:-1][has], axis=0)  # (nhas, B)
+        out[:, has] = (bad == 0).T
+    return out
+
+
+def build_inclusion_lp(Ws: np.ndarray, Az: np.ndarray, rho_z: np.ndarray) -> LinearProgram:
+    """Proposition 1 as an LP feasibility problem.
+
+    .. math:: \\exists \\lambda \\ge 0,\\; \\mathbf 1^T \\lambda = 1:\\;
+              A_z W_s^T \\lambda \\ge \\rho_z
+
+    Parameters
+    ----------
+    Ws : (K, 6) float
+        The wrenches whose convex hull is tested (one point's cone, or a whole patch).
+    Az : (m, 6) float, rho_z : (m,) float
+        The zone ``A_z w >= rho_z``.
+    """
+    K = len(Ws)
+    return LinearProgram(
+        c=np.zeros(K),
+        A_ub=-(Az @ Ws.T),
+        b_ub=-rho_z,
+        A_eq=np.ones((1, K)),
+        b_eq=np.ones(1),
+        lb=np.zeros(K),
+        ub=np.ones(K),
+    )
+
+
+def _disc_frame(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    from .contact import normal_rotations
+
+    R = normal_rotations(normal[None, :])[0]
+    return R[:, 0], R[:, 1]
+
+
+def coulomb_support(
+    c: np.ndarray, normal: np.ndarray, mu: float, center_wrench: bool
+) -> np.ndarray:
+    """``max c . f`` over the disc (and ``n`` with the centre wrench), for rows ``c : (m, 3)``."""
+    a = np.arctan(mu)
+    cn = c @ normal
+    tang = np.linalg.norm(c - np.outer(cn, normal), axis=1)
+    best = cn * np.cos(a) + np.sin(a) * tang
+    return np.maximum(best, cn) if center_wrench else best
+
+
+def wrench_map(point: np.ndarray, lam: float) -> np.ndarray:
+    """``G : (6, 3)`` with ``w = G f = (f, p x f / lambda)``."""
+    px = np.array(
+        [[0.0, -point[2], point[1]], [point[2], 0.0, -point[0]], [-point[1], point[0], 0.0]]
+    )
+    return np.vstack([np.eye(3), px / lam])
+
+
+def build_coulomb_socp(
+    point: np.ndarray,
+    normal: np.ndarray,
+    lam: float,
+    mu: float,
+    center_wrench: bool,
+    Az: np.ndarray,
+    rho_z: np.ndarray,
+) -> SecondOrderConeProgram:
+    """The circular-cone inclusion test as an SOCP feasibility problem in ``u = (x, y, t)``.
+
+    The force is ``f = (1 - t) n + t cos(a) n + x e_1 + y e_2`` with ``||(x, y)|| <= t sin a``
+    (``e_1, e_2`` the cone frame's tangent axes); ``t = 1`` without the centre wrench,
+    ``t in [0, 1]`` with it. The zone is ``A_z G f >= rho_z``.
+    """
+    if not (np.isfinite(mu) and mu > 0):
+        raise InputError(f"mu must be > 0, not {mu}")
+    a = np.arctan(mu)
+    e1, e2 = _disc_frame(normal)
+    M = np.stack([e1, e2, (np.cos(a) - 1.0) * normal], axis=1)  # f = n + M u
+    H = Az @ wrench_map(point, lam)  # (m, 3)
+    cone = SOCone(
+        F=np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+        g=np.zeros(2),
+        h=np.array([0.0, 0.0, np.sin(a)]),
+        d=0.0,
+    )
+    lo_t = 0.0 if center_wrench else 1.0
+    return SecondOrderConeProgram(
+        c=np.zeros(3),
+        A_ub=-(H @ M),
+        b_ub=H @ normal - rho_z,
+        lb=np.array([-np.inf, -np.inf, lo_t]),
+        ub=np.array([np.inf, np.inf, 1.0]),
+        cones=[cone],
+    )
+
+
+def patch_wrenches(W: np.ndarray, patch: np.ndarray) -> np.ndarray:
+    """All primitive wrenches of a patch, ``(|P| K, 6)``."""
+    return W[patch].reshape(-1, 6)
+
+
+def zone_matrix(zones: SearchZones, zsel: np.ndarray) -> sp.csr_matrix:
+    return zones.facets[zsel]

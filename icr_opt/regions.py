@@ -1,0 +1,453 @@
+"""Algorithm 1: independent contact regions by breadth-first growth (paper Sec. IV-B).
+
+``build_prototype`` does the preliminary steps (patches, GWS, TWS check, search zones);
+``grow_regions`` grows one region per finger with the cache ``Pi`` of zones already known to be
+filled by each point. Fingers are independent and may be grown in parallel threads; the result is
+the same either way.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .contact import ContactModel, compute_patches, primitive_wrenches, wrench_matrix
+from .exceptions import InputError, NotForceClosure
+from .hull import WrenchSpace, compute_wrench_space
+from .inclusion import (
+    INCLUSION_TESTS,
+    InclusionStats,
+    build_coulomb_socp,
+    build_inclusion_lp,
+    coulomb_support,
+    necessary_fill,
+    simple_fill,
+    wrench_map,
+)
+from .surface import Surface
+from .task import BallTask, Task, ball_task, check_task_contained
+from .tolerances import tol
+from .zones import SearchZones, compute_search_zones
+
+__all__ = ["Prototype", "Regions", "build_prototype", "grow_regions", "compute_regions"]
+
+#: ``progress(finger, visited, region_size, done)``; called from worker threads.
+ProgressFn = Callable[[int, int, int, bool], None]
+
+
+@dataclass
+class Prototype:
+    """Everything Algorithm 1 needs, computed once from the prototype grasp."""
+
+    surface: Surface
+    model: ContactModel
+    centers: np.ndarray
+    patch_radius: float
+    patch_metric: str
+    W: np.ndarray  # (S, K, 6) primitive wrenches of every vertex
+    patches: list[np.ndarray]
+    grasp: np.ndarray
+    gws_I: WrenchSpace
+    gws: WrenchSpace
+    task: Task
+    zones: SearchZones
+    margin: float
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def patch(self, s: int) -> np.ndarray:
+        """``P(s)`` with the prototype's radius and metric (valid vertices only)."""
+        return compute_patches(
+            self.surface.graph,
+            self.surface.vertices,
+            [s],
+            self.patch_radius,
+            self.patch_metric,
+            self.surface.valid,
+        )[0]
+
+
+def build_prototype(
+    surface: Surface,
+    centers: Sequence[int] | np.ndarray,
+    *,
+    mu: float = 1.0,
+    cone_edges: int = 8,
+    patch_radius: float = 0.0,
+    alpha: float | None = None,
+    tws_radius: float | None = None,
+    task: Task | None = None,
+    soft_mu: float | None = None,
+    patch_metric: str | None = None,
+    center_wrench: bool | None = None,
+) -> Prototype:
+    """Preliminary steps of Sec. IV-A: patches (eq. 7), grasp (eq. 8), GWS (eq. 6), TWS, zones.
+
+    Raises
+    ------
+    InputError
+        Bad parameters or centres (out of range, duplicated, undefined normal).
+    NotForceClosure
+        ``GWS_I`` (centre points) is flat or does not contain the origin.
+    TaskNotContained
+        The TWS is not inside the patch grasp's GWS.
+    """
+    t0 = time.perf_counter()
+    conv = surface.conventions
+    I = surface.check_indices(centers)
+    if len(np.unique(I)) != len(I):
+        dup = [int(v) for v in I if (I == v).sum() > 1][0]
+        raise InputError(f"centre {dup} is given more than once")
+    if not (np.isfinite(patch_radius) and patch_radius >= 0):
+        raise InputError(f"patch radius r must be >= 0, not {patch_radius}")
+    model = ContactModel(
+        mu, cone_edges, conv.center_wrench if center_wrench is None else center_wrench, soft_mu
+    )
+    metric = patch_metric or conv.patch_metric
+    W = primitive_wrenches(surface.points, surface.normals, surface.lam, model)
+    pt = compute_patches(surface.graph, surface.vertices, I, patch_radius, metric, surface.valid)
+    patches = [pt[f] for f in range(len(I))]
+    grasp = np.unique(pt.matrix.indices)
+    t1 = time.perf_counter()
+    gws_I = compute_wrench_space(*wrench_matrix(W, I))
+    if not gws_I.force_closure:
+        why = "its wrenches are flat (rank %d < 6)" % gws_I.rank if gws_I.flat else (
+            "the origin is not strictly inside its GWS"
+        )
+        raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
+    gws = gws_I if patch_radius == 0 else compute_wrench_space(*wrench_matrix(W, grasp))
+    t2 = time.perf_counter()
+    if task is None:
+        task = ball_task(gws_I.inscribed_radius, alpha, tws_radius)
+    if isinstance(task, BallTask) and task.radius <= 0:
+        raise InputError("the task ball has radius 0: give alpha in (0, 1] or tws_radius > 0")
+    margin = check_task_contained(gws.A, gws.b, task, "grasp wrench space")
+    zones = compute_search_zones(gws, task, patches)
+    t3 = time.perf_counter()
+    timings = {"prepare_s": t1 - t0, "hull_s": t2 - t1, "zones_s": t3 - t2}
+    return Prototype(
+        surface, model, I, float(patch_radius), metric, W, patches, grasp, gws_I, gws, task,
+        zones, margin, timings,
+    )  # fmt: skip
+
+
+class _FingerGrower:
+    """Breadth-first growth of one region, with the per-point cache of filled zones (``Pi``)."""
+
+    def __init__(
+        self, proto: Prototype, f: int, inclusion: str, solver: str | None, solver_opts: dict
+    ) -> None:
+        self.p = proto
+        self.f = f
+        self.inclusion = inclusion
+        self.solver = solver
+        self.solver_opts = solver_opts
+        self.zsel = proto.zones.of_finger(f)
+        self.nz = len(self.zsel)
+        self.simple: dict[int, np.ndarray] = {}
+        self.state: dict[int, np.ndarray] = {}  # per point: 0 unknown, 1 filled, -1 not
+        self.stats = InclusionStats()
+
+    # -- per-point filling -------------------------------------------------------------------
+    def _simple_rows(self, P: np.ndarray) -> np.ndarray:
+        need = [int(s) for s in P if int(s) not in self.simple]
+        if need:
+            rows = simple_fill(self.p.W[need], self.p.zones, self.zsel, tol.zone_slack)
+            for s, row in zip(need, rows, strict=True):
+                self.simple[s] = row
+        return np.stack([self.simple[int(s)] for s in P])
+
+    def _solve(self, problem: Any) -> bool:
+        from .backends import solve
+
+        t = time.perf_counter()
+        sol = solve(problem, backend=self.solver, **self.solver_opts)
+        self.stats.solve_s += time.perf_counter() - t
+        self.stats.solved += 1
+        self.stats.by_status[sol.status] = self.stats.by_status.get(sol.status, 0) + 1
+        if sol.status == "optimal":
+            self.stats.feasible += 1
+            return True
+        if sol.status != "infeasible":
+            self.stats.unsolved += 1  # not an answer: count it as not filled (conservative)
+        return False
+
+    def _point_fills(self, s: int, i: int) -> bool:
+        """Exact (LP) or Coulomb (SOCP) test of point ``s`` against finger zone ``i``."""
+        st = self.state.setdefault(s, np.zeros(self.nz, dtype=np.int8))
+        if st[i] == 0:
+            z = int(self.zsel[i])
+            Az, rz = self.p.zones.constraints(z)
+            if self.inclusion == "coulomb":
+                surf = self.p.surface
+                G = wrench_map(surf.points[s], surf.lam)
+                c = Az @ G
+                sup = coulomb_support(c, surf.normals[s], self.p.model.mu, self.p.model.center_wrench)
+                if np.any(sup - rz < tol.zone_slack):
+                    self.stats.necessary += 1
+                    st[i] = -1
+                else:
+                    prob = build_coulomb_socp(
+                        surf.points[s], surf.normals[s], surf.lam, self.p.model.mu,
+                        self.p.model.center_wrench, Az, rz,
+                    )  # fmt: skip
+                    st[i] = 1 if self._solve(prob) else -1
+            else:
+                vals = (Az @ self.p.W[s].T).max(axis=1) - rz
+                if np.any(vals < tol.zone_slack):
+                    self.stats.necessary += 1
+                    st[i] = -1
+                else:
+                    st[i] = 1 if self._solve(build_inclusion_lp(self.p.W[s], Az, rz)) else -1
+        return bool(st[i] == 1)
+
+    def _patch_fills(self, P: np.ndarray, i: int) -> bool:
+        """``conv(W[P])`` meets zone ``i`` (exact-patch)."""
+        z = int(self.zsel[i])
+        Az, rz = self.p.zones.constraints(z)
+        Wp = self.p.W[P].reshape(-1, 6)
+        vals = (Az @ Wp.T).max(axis=1) - rz
+        if np.any(vals < tol.zone_slack):
+            self.stats.necessary += 1
+            return False
+        return self._solve(build_inclusion_lp(Wp, Az, rz))
+
+    def passes(self, P: np.ndarray) -> bool:
+        """Does a patch ``P`` fill every zone of ``S^f``?"""
+        covered = self._simple_rows(P).any(axis=0)
+        if covered.all():
+            self.stats.simple += 1
+            return True
+        if self.inclusion == "simple":
+            return False
+        remaining = np.flatnonzero(~covered)
+        if self.inclusion == "exact-patch":
+            return all(self._patch_fills(P, int(i)) for i in remaining)
+        if self.inclusion == "exact":
+            # one batched necessary test: a point whose cone fails a constraint is ruled out
+            nec = necessary_fill(self.p.W[P], self.p.zones, self.zsel[remaining], tol.zone_slack)
+            for k, s in enumerate(P.tolist()):
+                st = self.state.setdefault(s, np.zeros(self.nz, dtype=np.int8))
+                rej = remaining[~nec[k]]
+                self.stats.necessary += int((st[rej] == 0).sum())
+                st[rej] = np.where(st[rej] == 0, -1, st[rej])
+        for i in remaining.tolist():
+            if not any(self._point_fills(int(s), i) for s in P):
+                return False
+        return True
+
+    # -- Algorithm 1 -------------------------------------------------------------------------
+    def grow(self, progress: ProgressFn | None = None) -> tuple[np.ndarray, int]:
+        surf = self.p.surface
+        start = int(self.p.centers[self.f])
+        region = [start]
+        visited = {start}
+        queue: deque[int] = deque()
+        for z in surf.neighbors(start).tolist():
+            if z not in visited:
+                visited.add(z)
+                queue.append(z)
+        n_tested = 0
+        while queue:
+            z = queue.popleft()
+            n_tested += 1
+            if surf.valid[z] and self.passes(self.p.patch(z)):
+                region.append(z)
+                for y in surf.neighbors(z).tolist():
+                    if y not in visited:
+                        visited.add(y)
+                        queue.append(y)
+            if progress is not None and n_tested % 25 == 0:
+                progress(self.f, n_tested, len(region), False)
+        if progress is not None:
+            progress(self.f, n_tested, len(region), True)
+        return np.array(sorted(region), dtype=np.int64), n_tested
+
+
+@dataclass
+class Regions:
+    """The result of Algorithm 1: one ascending vertex array per finger, and how it was found."""
+
+    prototype: Prototype
+    regions: list[np.ndarray]
+    inclusion: str
+    solver: str | None
+    parameters: dict[str, Any]
+    tested: list[int]
+    stats: list[InclusionStats]
+    timings: dict[str, float]
+    object_name: str = "mesh"
+
+    @property
+    def centers(self) -> np.ndarray:
+        return self.prototype.centers
+
+    @property
+    def sizes(self) -> list[int]:
+        return [len(r) for r in self.regions]
+
+    @property
+    def patch_sizes(self) -> list[int]:
+        return [len(p) for p in self.prototype.patches]
+
+    def to_json(self) -> dict[str, Any]:
+        """The contract's ``icr-opt regions --json`` document."""
+        p = self.prototype
+        conv = p.surface.conventions.as_dict()
+        conv.update(
+            origin=[float(x) for x in p.surface.origin],
+            center_wrench=bool(p.model.center_wrench),
+            patch_metric=p.patch_metric,
+            origin_spec=conv["origin"],
+            **{"lambda": float(p.surface.lam)},
+        )
+        return {
+            "object": self.object_name,
+            "conventions": conv,
+            "parameters": dict(self.parameters),
+            "centers": [int(c) for c in p.centers],
+            "patch_sizes": self.patch_sizes,
+            "prototype": {
+                "inscribed_radius": p.gws_I.inscribed_radius,
+                "force_closure": p.gws_I.force_closure,
+                "facets": p.gws_I.n_facets,
+            },
+            "gws": {
+                "points": int(len(p.grasp)),
+                "wrenches": int(len(p.gws.W)),
+                "vertices": int(len(p.gws.vertices)),
+                "facets": p.gws.n_facets,
+                "simplicial_facets": p.gws.n_simplices,
+                "inscribed_radius": p.gws.inscribed_radius,
+            },
+            "task": {**p.task.describe(), "margin": p.margin},
+            "zones": [len(p.zones.of_finger(f)) for f in range(len(p.centers))],
+            "regions": [[int(v) for v in r] for r in self.regions],
+            "region_sizes": self.sizes,
+            "tested": self.tested,
+            "inclusion_stats": [
+                {k: v for k, v in vars(s).items()} for s in self.stats
+            ],
+            "timings": dict(self.timings),
+        }
+
+    def verify_family(self, n: int = 100, seed: int = 0, solver: str | None = None) -> Any:
+        """Sample ``n`` family members and certify each by LP (see :mod:`icr_opt.family`)."""
+        from .family import verify_family
+
+        return verify_family(self, n, seed=seed, solver=solver)
+
+
+def grow_regions(
+    proto: Prototype,
+    inclusion: str = "simple",
+    *,
+    solver: str | None = None,
+    solver_opts: dict[str, Any] | None = None,
+    parallel: bool | None = None,
+    progress: ProgressFn | None = None,
+) -> tuple[list[np.ndarray], list[int], list[InclusionStats], float]:
+    """Algorithm 1 for every finger. Returns regions, points tested, stats and seconds."""
+    if inclusion not in INCLUSION_TESTS:
+        raise InputError(f"unknown inclusion test {inclusion!r}; use one of {list(INCLUSION_TESTS)}")
+    if inclusion == "coulomb" and proto.model.soft_mu:
+        raise InputError("the coulomb test models the plain friction cone; drop the soft finger")
+    if inclusion != "simple":
+        from .backends import DEFAULT_LP, DEFAULT_SOCP, get_backend, kinds
+
+        if solver is None:
+            solver = DEFAULT_SOCP if inclusion == "coulomb" else DEFAULT_LP
+        get_backend(solver)  # unknown names fail here, before any work
+        need = "socp" if inclusion == "coulomb" else "lp"
+        if need not in kinds(solver):
+            raise InputError(f"solver {solver!r} cannot solve {need.upper()}s")
+    F = len(proto.centers)
+    growers = [_FingerGrower(proto, f, inclusion, solver, dict(solver_opts or {})) for f in range(F)]
+    if parallel is None:
+        parallel = (os.cpu_count() or 1) > 1 and F > 1
+    t = time.perf_counter()
+    if parallel:
+        with ThreadPoolExecutor(max_workers=min(F, os.cpu_count() or 1)) as ex:
+            out = list(ex.map(lambda g: g.grow(progress), growers))
+    else:
+        out = [g.grow(progress) for g in growers]
+    dt = time.perf_counter() - t
+    return [o[0] for o in out], [o[1] for o in out], [g.stats for g in growers], dt
+
+
+def compute_regions(
+    surface: Surface,
+    centers: Sequence[int] | np.ndarray,
+    *,
+    mu: float = 1.0,
+    cone_edges: int = 8,
+    patch_radius: float = 0.0,
+    alpha: float | None = None,
+    tws_radius: float | None = None,
+    task: Task | None = None,
+    inclusion: str = "simple",
+    solver: str | None = None,
+    solver_opts: dict[str, Any] | None = None,
+    soft_mu: float | None = None,
+    parallel: bool | None = None,
+    progress: ProgressFn | None = None,
+    object_name: str | None = None,
+) -> Regions:
+    """Independent contact regions of a prototype grasp, end to end.
+
+    Parameters
+    ----------
+    surface : Surface
+        The object, with its conventions (origin, normals, centre wrench, patch metric).
+    centers : (F,) int
+        Prototype centre points ``I`` (vertex indices).
+    mu, cone_edges : float, int
+        Friction coefficient and number of cone edges ``L``.
+    patch_radius : float
+        ``r`` of eq. 7 in the mesh's units; 0 is the point contact (ICR^0).
+    alpha, tws_radius : float
+        The ball TWS radius: ``alpha * d_I`` or absolute. ``task`` overrides both.
+    inclusion : ``"simple"``, ``"exact"``, ``"exact-patch"`` or ``"coulomb"``
+        See :mod:`icr_opt.inclusion`.
+    solver : str
+        Backend for the LP/SOCP tests (see :func:`icr_opt.backends.available`).
+    parallel : bool
+        Grow fingers in threads (default: when there is more than one CPU).
+    """
+    if alpha is None and tws_radius is None and task is None:
+        alpha = 0.5
+    t0 = time.perf_counter()
+    proto = build_prototype(
+        surface, centers, mu=mu, cone_edges=cone_edges, patch_radius=patch_radius,
+        alpha=alpha, tws_radius=tws_radius, task=task, soft_mu=soft_mu,
+    )  # fmt: skip
+    regions, tested, stats, dt = grow_regions(
+        proto, inclusion, solver=solver, solver_opts=solver_opts, parallel=parallel,
+        progress=progress,
+    )  # fmt: skip
+    timings = dict(proto.timings)
+    timings["regions_s"] = dt
+    timings["total_s"] = time.perf_counter() - t0
+    params = {
+        "mu": float(mu),
+        "cone_edges": int(cone_edges),
+        "patch_radius": float(patch_radius),
+        "alpha": None if alpha is None else float(alpha),
+        "tws_radius": float(proto.task.radius) if isinstance(proto.task, BallTask) else None,
+        "inclusion": inclusion,
+        "solver": solver if inclusion != "simple" else None,
+    }
+    if inclusion != "simple" and solver is None:
+        from .backends import DEFAULT_LP, DEFAULT_SOCP
+
+        params["solver"] = DEFAULT_SOCP if inclusion == "coulomb" else DEFAULT_LP
+    return Regions(
+        proto, regions, inclusion, params["solver"], params, tested, stats, timings,
+        object_name or surface.name,
+    )  # fmt: skip

@@ -1,0 +1,91 @@
+"""Search zones by parallel shifting of the GWS facets (paper Sec. IV-A, [8]).
+
+Every facet hyperplane ``a_j . w = b_j`` is shifted inward to ``a_j . w = rho_j`` (``rho_j = h(a_j)``,
+tangent to the TWS). Each GWS vertex ``v`` owns the zone
+
+.. math:: S(v) = \\{ w : a_j \\cdot w \\ge \\rho_j \\;\\forall j \\ni v \\}
+
+and finger ``f`` owns the zones of the vertices that come from points of ``P(I_f)`` (eq. 9).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .hull import WrenchSpace
+from .task import Task
+
+__all__ = ["SearchZones", "compute_search_zones"]
+
+
+@dataclass
+class SearchZones:
+    """All search zones of a grasp, stored as sparse incidences.
+
+    Attributes
+    ----------
+    A : (nf, 6) float
+        Facet normals (shared by all zones).
+    rho : (nf,) float
+        Shifted offsets.
+    facets : (nz, nf) CSR bool
+        ``facets[z, j]``: zone ``z`` has the constraint ``a_j . w >= rho_j``.
+    point_of, edge_of : (nz,) int
+        Contact point and cone edge of each zone's GWS vertex.
+    fingers : (F, nz) CSR bool
+        ``fingers[f, z]``: zone ``z`` belongs to ``S^f``.
+    """
+
+    A: np.ndarray
+    rho: np.ndarray
+    facets: sp.csr_matrix
+    point_of: np.ndarray
+    edge_of: np.ndarray
+    fingers: sp.csr_matrix
+
+    @property
+    def n_zones(self) -> int:
+        return int(self.facets.shape[0])
+
+    def of_finger(self, f: int) -> np.ndarray:
+        """Zone indices of ``S^f``, ascending."""
+        m = self.fingers
+        return m.indices[m.indptr[f] : m.indptr[f + 1]]
+
+    def constraints(self, z: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(A_z, rho_z)`` of zone ``z``: the zone is ``A_z @ w >= rho_z``."""
+        m = self.facets
+        j = m.indices[m.indptr[z] : m.indptr[z + 1]]
+        return self.A[j], self.rho[j]
+
+
+def compute_search_zones(gws: WrenchSpace, task: Task, patches: list[np.ndarray]) -> SearchZones:
+    """One zone per GWS vertex; zones assigned to fingers by the patch of their point.
+
+    Parameters
+    ----------
+    gws : WrenchSpace
+        The grasp's GWS (not flat).
+    task : BallTask or PolytopeTask
+    patches : list of (n_f,) int
+        ``P(I_f)`` per finger. A point in two patches gives its zones to both fingers.
+    """
+    rho = task.support(gws.A)
+    pts = gws.point_of[gws.vertices]
+    rows, cols = [], []
+    for f, patch in enumerate(patches):
+        z = np.flatnonzero(np.isin(pts, patch))
+        rows.append(np.full(len(z), f))
+        cols.append(z)
+    r = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+    c = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+    fingers = sp.csr_matrix(
+        (np.ones(len(r), bool), (r, c)), shape=(len(patches), len(gws.vertices))
+    )
+    fingers.sort_indices()
+    inc = gws.incidence.tocsr()
+    inc.sort_indices()
+    return SearchZones(gws.A, rho, inc, pts, gws.edge_of[gws.vertices], fingers)
