@@ -48,8 +48,6 @@ __all__ = [
 
 INCLUSION_TESTS = ("simple", "exact", "exact-patch", "coulomb")
 
-#: Progressive rounds of :func:`simple_fill` before the remaining pairs are checked in full.
-_PROGRESSIVE_ROUNDS = 6
 
 
 @dataclass
@@ -76,64 +74,68 @@ def _sub_zones(zones: SearchZones, zsel: np.ndarray) -> tuple[np.ndarray, np.nda
     return sub.indptr, sub.indices
 
 
+@dataclass(frozen=True)
+class ZoneBlock:
+    """A set of zones restricted to the facets they use, ready for batched tests.
+
+    ``M : (nz, nused)`` sparse float32 incidence, ``A : (nused, 6)``, ``rho : (nused,)``.
+    """
+
+    zsel: np.ndarray
+    A: np.ndarray
+    rho: np.ndarray
+    M: sp.csr_matrix
+
+    @classmethod
+    def of(cls, zones: SearchZones, zsel: np.ndarray) -> ZoneBlock:
+        sub = zones.facets[zsel]
+        used, inv = np.unique(sub.indices, return_inverse=True)
+        M = sp.csr_matrix(
+            (np.ones(sub.nnz, np.float32), inv.ravel(), sub.indptr), shape=(len(zsel), len(used))
+        )
+        return cls(np.asarray(zsel), zones.A[used], zones.rho[used], M)
+
+
 def simple_fill(
-    Wp: np.ndarray, zones: SearchZones, zsel: np.ndarray, slack: float = 0.0
+    Wp: np.ndarray,
+    zones: SearchZones | ZoneBlock,
+    zsel: np.ndarray | None = None,
+    slack: float = 0.0,
+    max_entries: int = 4_000_000,
 ) -> np.ndarray:
     """Corollary 1 for many points and zones at once.
+
+    A wrench ``w`` lies in zone ``S(v)`` when ``a_j . w - rho_j >= slack`` for every facet ``j``
+    of the zone. All facet values are computed as one matrix product and the violations are
+    counted per zone by a sparse product, in column chunks of at most ``max_entries`` values.
 
     Parameters
     ----------
     Wp : (B, K, 6) float
         Primitive wrenches of ``B`` points.
-    zones : SearchZones
+    zones : SearchZones (with ``zsel``) or a prepared :class:`ZoneBlock`
     zsel : (nz,) int
-        The zones to test.
+        The zones to test (when ``zones`` is a :class:`SearchZones`).
     slack : float
-        A constraint counts as met when ``a . w - rho >= slack`` (0, as in icrcpp).
+        0, as in icrcpp: no tolerance.
 
     Returns
     -------
-    (B, nz) bool: ``out[b, i]`` when some wrench of point ``b`` lies in zone ``zsel[i]``.
+    (B, nz) bool: ``out[b, i]`` when some wrench of point ``b`` lies in zone ``i``.
     """
+    block = zones if isinstance(zones, ZoneBlock) else ZoneBlock.of(zones, np.asarray(zsel))
     B, K, _ = Wp.shape
-    nz = len(zsel)
-    out = np.zeros((B, nz), dtype=bool)
+    nz = block.M.shape[0]
     if B == 0 or nz == 0:
-        return out
-    indptr, indices = _sub_zones(zones, zsel)
-    deg = np.diff(indptr)
+        return np.zeros((B, nz), dtype=bool)
     Wf = Wp.reshape(-1, 6)
-    A, rho = zones.A, zones.rho
-    # pairs (zone i, wrench q): progressively drop a pair at its first violated constraint
-    zi = np.repeat(np.arange(nz), B * K)
-    wq = np.tile(np.arange(B * K), nz)
-    for k in range(_PROGRESSIVE_ROUNDS):
-        if zi.size == 0:
-            break
-        done = deg[zi] <= k
-        if done.any():
-            out[wq[done] // K, zi[done]] = True
-            zi, wq = zi[~done], wq[~done]
-        j = indices[indptr[zi] + k]
-        ok = np.einsum("ij,ij->i", A[j], Wf[wq]) - rho[j] >= slack
-        zi, wq = zi[ok], wq[ok]
-    if zi.size:
-        # the few pairs still alive: check every remaining constraint at once
-        start = indptr[zi] + _PROGRESSIVE_ROUNDS
-        count = np.maximum(indptr[zi + 1] - start, 0)
-        full = count == 0
-        out[wq[full] // K, zi[full]] = True
-        zi, wq, start, count = zi[~full], wq[~full], start[~full], count[~full]
-        if zi.size:
-            pair = np.repeat(np.arange(len(zi)), count)
-            offs = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-            j = indices[start[pair] + offs]
-            val = np.einsum("ij,ij->i", A[j], Wf[wq[pair]]) - rho[j]
-            worst = np.full(len(zi), np.inf)
-            np.minimum.at(worst, pair, val)
-            good = worst >= slack
-            out[wq[good] // K, zi[good]] = True
-    return out
+    step = max(K, (max_entries // max(len(block.A), 1)) // K * K)
+    hit = np.empty((nz, B * K), dtype=bool)
+    for c0 in range(0, B * K, step):
+        V = block.A @ Wf[c0 : c0 + step].T
+        fail = (V - block.rho[:, None] < slack).astype(np.float32)
+        hit[:, c0 : c0 + step] = (block.M @ fail) == 0
+    return hit.reshape(nz, B, K).any(axis=2).T
 
 
 def necessary_fill(

@@ -24,6 +24,7 @@ from .hull import WrenchSpace, compute_wrench_space
 from .inclusion import (
     INCLUSION_TESTS,
     InclusionStats,
+    ZoneBlock,
     build_coulomb_socp,
     build_inclusion_lp,
     coulomb_support,
@@ -150,6 +151,7 @@ class _FingerGrower:
         self.solver_opts = solver_opts
         self.zsel = proto.zones.of_finger(f)
         self.nz = len(self.zsel)
+        self.block = ZoneBlock.of(proto.zones, self.zsel)
         self.simple: dict[int, np.ndarray] = {}
         self.state: dict[int, np.ndarray] = {}  # per point: 0 unknown, 1 filled, -1 not
         self.stats = InclusionStats()
@@ -158,7 +160,7 @@ class _FingerGrower:
     def _simple_rows(self, P: np.ndarray) -> np.ndarray:
         need = [int(s) for s in P if int(s) not in self.simple]
         if need:
-            rows = simple_fill(self.p.W[need], self.p.zones, self.zsel, tol.zone_slack)
+            rows = simple_fill(self.p.W[need], self.block, slack=tol.zone_slack)
             for s, row in zip(need, rows, strict=True):
                 self.simple[s] = row
         return np.stack([self.simple[int(s)] for s in P])
