@@ -1,0 +1,81 @@
+"""High-level library calls behind the CLI commands."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .contact import ContactModel, compute_patches, primitive_wrenches, wrench_matrix
+from .hull import compute_wrench_space
+from .surface import Surface
+
+__all__ = ["grasp_quality"]
+
+
+def grasp_quality(
+    surface: Surface,
+    centers: Sequence[int] | np.ndarray,
+    *,
+    mu: float = 1.0,
+    cone_edges: int = 8,
+    patch_radius: float = 0.0,
+    solver: str | None = None,
+    object_name: str | None = None,
+    scale: float = 1.0,
+    crosscheck: bool = True,
+) -> dict[str, Any]:
+    """Quality of a (patch) grasp: the ``prototype``, ``gws``, ``conventions`` and ``parameters``
+    keys of the contract's JSON, plus the LP cross-check report.
+
+    A grasp that is not force closure is an answer (``force_closure: false``, radius 0).
+    """
+    from .backends import DEFAULT_LP
+    from .exceptions import InputError
+    from .quality import crosscheck_hull, force_closure_lp, inscribed_ball
+
+    I = surface.check_indices(centers)
+    if len(np.unique(I)) != len(I):
+        raise InputError("a centre is given more than once")
+    conv = surface.conventions
+    model = ContactModel(mu, cone_edges, conv.center_wrench)
+    W = primitive_wrenches(surface.points, surface.normals, surface.lam, model)
+    pt = compute_patches(surface.graph, surface.vertices, I, patch_radius, conv.patch_metric,
+                         surface.valid)  # fmt: skip
+    G = np.unique(pt.matrix.indices)
+    gws_I = compute_wrench_space(*wrench_matrix(W, I))
+    gws = gws_I if patch_radius == 0 else compute_wrench_space(*wrench_matrix(W, G))
+    solver = solver or DEFAULT_LP
+    ball = inscribed_ball(gws, solver)
+    fc = force_closure_lp(gws.W, solver)
+    cc = crosscheck_hull(gws, solver) if crosscheck else None
+    c = conv.as_dict()
+    c.update(origin=[float(x) for x in surface.origin], origin_spec=c["origin"],
+             **{"lambda": float(surface.lam)})  # fmt: skip
+    return {
+        "object": object_name or surface.name,
+        "conventions": c,
+        "parameters": {"mu": float(mu), "cone_edges": int(cone_edges),
+                       "patch_radius": float(patch_radius), "solver": solver,
+                       "scale": float(scale)},  # fmt: skip
+        "centers": [int(x) for x in I],
+        "patch_sizes": [len(pt[f]) for f in range(len(I))],
+        "prototype": {"inscribed_radius": gws_I.inscribed_radius,
+                      "force_closure": gws_I.force_closure, "rank": gws_I.rank},  # fmt: skip
+        "gws": {
+            "points": int(len(G)),
+            "wrenches": int(len(gws.W)),
+            "vertices": int(len(gws.vertices)),
+            "facets": gws.n_facets,
+            "simplicial_facets": gws.n_simplices,
+            "inscribed_radius": gws.inscribed_radius,
+            "epsilon_lp": ball.epsilon,
+            "chebyshev_radius": ball.chebyshev_radius,
+            "chebyshev_center": ball.chebyshev_center.tolist(),
+            "force_closure": bool(fc.force_closure and gws.force_closure),
+            "rank": fc.rank,
+            "min_weight": fc.min_weight,
+        },
+        "crosscheck": cc.as_dict() if cc is not None else None,
+    }

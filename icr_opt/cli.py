@@ -1,0 +1,410 @@
+"""The ``icr-opt`` command line.
+
+Every bad input ends with one line on stderr, ``icr-opt: error: ...``, and exit code 2, with no
+output file written. Heavy modules (cvxpy, the solvers, matplotlib) load only when a command
+needs them, so ``icr-opt --help`` is fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import threading
+from collections.abc import Sequence
+from typing import Any, NoReturn
+
+from .exceptions import ICRError, InputError
+
+__all__ = ["main", "build_parser"]
+
+PROG = "icr-opt"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, exit 2
+        raise InputError(message)
+
+
+def _fmt(text: str) -> str:
+    return text.strip("\n")
+
+
+def _positive_int(value: str) -> int:
+    try:
+        v = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {value!r}") from None
+    return v
+
+
+def _centers(value: str) -> list[int]:
+    try:
+        out = [int(x) for x in value.replace(" ", "").split(",") if x != ""]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--centers takes comma-separated vertex indices, e.g. 11,113,531; got {value!r}"
+        ) from None
+    if not out:
+        raise argparse.ArgumentTypeError("--centers needs at least one vertex index")
+    return out
+
+
+def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
+    p.add_argument("mesh", metavar="MESH", help="a mesh file, builtin:NAME or ycb:NAME")
+    if centers:
+        p.add_argument(
+            "--centers", type=_centers, default=None,
+            help="prototype centre points, vertex indices I,J,K (default for builtin: objects: "
+            "their demonstrated grasp)",
+        )  # fmt: skip
+    p.add_argument("--mu", type=float, default=1.0, help="friction coefficient (default 1.0)")
+    p.add_argument("--cone-edges", type=int, default=8, help="friction cone edges L (default 8)")
+    p.add_argument(
+        "--patch-radius", type=float, default=0.0,
+        help="patch radius r in the mesh's units after --scale (0 = point contact)",
+    )  # fmt: skip
+    p.add_argument("--conventions", choices=["paper", "icrcpp"], default="paper",
+                   help="convention profile (see CONVENTIONS.md)")  # fmt: skip
+    p.add_argument("--origin", default=None, help="wrench origin: centroid, zero or x,y,z")
+    p.add_argument("--normals", choices=["faces", "file"], default=None)
+    p.add_argument("--patch-metric", choices=["edge", "euclidean"], default=None)
+    p.add_argument("--center-wrench", choices=["yes", "no"], default=None)
+    p.add_argument("--scale", type=float, default=1.0,
+                   help="multiply coordinates, e.g. 1000 for metres -> millimetres")  # fmt: skip
+    p.add_argument("--solver", default=None, help="LP/SOCP backend (see icr-opt backends)")
+    p.add_argument("--json", default=None, metavar="PATH", help="write the JSON result ('-' = stdout)")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    root = _Parser(
+        prog=PROG,
+        description="Independent contact regions with a patch contact model "
+        "(Charusta et al., ICRA 2012), every step an optimisation problem.",
+        epilog="example:\n  icr-opt demo\n  icr-opt regions builtin:cup --patch-radius 6 "
+        "--alpha 0.56 --verify 50",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    root.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = root.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    raw = argparse.RawDescriptionHelpFormatter
+
+    q = sub.add_parser(
+        "quality", help="force closure, epsilon (hull and LP), Chebyshev ball, cross-check",
+        formatter_class=raw,
+        epilog="example:\n  icr-opt quality builtin:cup --patch-radius 6\n"
+        "  icr-opt quality sphere.obj --centers 227,274,972,1119 --conventions icrcpp "
+        "--mu 0.8 --cone-edges 6",
+    )  # fmt: skip
+    _add_mesh_args(q)
+
+    r = sub.add_parser(
+        "regions", help="grow the independent contact regions (Algorithm 1)",
+        formatter_class=raw,
+        epilog="example:\n  icr-opt regions builtin:cup --patch-radius 6 --alpha 0.56 "
+        "--json cup.json\n  icr-opt regions beer_can.obj --centers 2842,3254,4411,5702 "
+        "--conventions icrcpp --mu 0.8 --cone-edges 6 --tws-radius 0.024974 --inclusion exact",
+    )  # fmt: skip
+    _add_mesh_args(r)
+    g = r.add_mutually_exclusive_group()
+    g.add_argument("--alpha", type=float, default=None,
+                   help="TWS ball radius as a fraction of d_I, in (0, 1] (default 0.5)")  # fmt: skip
+    g.add_argument("--tws-radius", type=float, default=None, help="absolute TWS ball radius")
+    r.add_argument("--inclusion", choices=["simple", "exact", "exact-patch", "coulomb"],
+                   default="simple", help="inclusion test (default simple)")  # fmt: skip
+    r.add_argument("--verify", type=_positive_int, default=0, metavar="N",
+                   help="sample N family members and certify each by LP")  # fmt: skip
+    r.add_argument("--seed", type=int, default=0, help="seed of --verify sampling")
+    r.add_argument("--no-parallel", action="store_true", help="grow fingers one after another")
+
+    sub.add_parser(
+        "backends", help="list the solver backends and the problem kinds each solves",
+        formatter_class=raw, epilog="example:\n  icr-opt backends",
+    )  # fmt: skip
+    sub.add_parser(
+        "objects", help="list the built-in objects",
+        formatter_class=raw, epilog="example:\n  icr-opt objects",
+    )  # fmt: skip
+
+    d = sub.add_parser(
+        "demo", help="the paper's two experiments on the built-in cup and pencil",
+        formatter_class=raw, epilog="example:\n  icr-opt demo --out icr-demo",
+    )  # fmt: skip
+    d.add_argument("--out", default="icr-demo", help="output folder (default ./icr-demo)")
+    d.add_argument("--quiet", "-q", action="store_true")
+    d.add_argument("--no-pictures", action="store_true", help="skip PNG/PLY output")
+
+    v = sub.add_parser(
+        "render", help="redraw a saved regions JSON as PNG and/or coloured PLY",
+        formatter_class=raw,
+        epilog="example:\n  icr-opt render icr-demo/cup-patch.json --png cup.png --ply cup.ply",
+    )  # fmt: skip
+    v.add_argument("regions_json", metavar="REGIONS.json")
+    v.add_argument("--png", default=None)
+    v.add_argument("--ply", default=None)
+    return root
+
+
+# -- helpers -------------------------------------------------------------------------------
+
+
+def _check_params(a: argparse.Namespace) -> None:
+    import math
+
+    if not (math.isfinite(a.mu) and a.mu > 0):
+        raise InputError(f"--mu must be > 0, got {a.mu}")
+    if a.cone_edges < 3:
+        raise InputError(f"--cone-edges must be >= 3, got {a.cone_edges}")
+    if not (math.isfinite(a.patch_radius) and a.patch_radius >= 0):
+        raise InputError(f"--patch-radius must be >= 0, got {a.patch_radius}")
+    if not (math.isfinite(a.scale) and a.scale > 0):
+        raise InputError(f"--scale must be > 0, got {a.scale}")
+    alpha = getattr(a, "alpha", None)
+    if alpha is not None and not (0 < alpha <= 1):
+        raise InputError(f"--alpha must lie in (0, 1], got {alpha}")
+    tws = getattr(a, "tws_radius", None)
+    if tws is not None and not (math.isfinite(tws) and tws > 0):
+        raise InputError(f"--tws-radius must be > 0, got {tws}")
+    if a.solver is not None:
+        from .backends import get_backend
+
+        get_backend(a.solver)
+    if a.json not in (None, "-"):
+        folder = os.path.dirname(os.path.abspath(a.json))
+        if not os.path.isdir(folder):
+            raise InputError(f"--json: folder {folder} does not exist")
+
+
+def _surface(a: argparse.Namespace) -> Any:
+    import warnings
+
+    from .conventions import Conventions
+    from .datasets import load_surface
+
+    conv = Conventions.from_profile(
+        a.conventions,
+        origin=a.origin,
+        normals=a.normals,
+        patch_metric=a.patch_metric,
+        center_wrench=None if a.center_wrench is None else a.center_wrench == "yes",
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        surf = load_surface(a.mesh, conv, scale=a.scale)
+    if not a.quiet:
+        for w in caught:
+            print(f"{PROG}: warning: {w.message}", file=sys.stderr)
+    return surf
+
+
+def _centers_for(a: argparse.Namespace, surf: Any) -> list[int]:
+    if a.centers is not None:
+        return list(a.centers)
+    if a.mesh.startswith("builtin:"):
+        from .objects import prototype_grasp
+
+        return [int(c) for c in prototype_grasp(a.mesh.split(":", 1)[1])]
+    raise InputError("--centers is required (vertex indices of the prototype grasp)")
+
+
+def _emit_json(path: str | None, doc: dict[str, Any]) -> None:
+    if path is None:
+        return
+    from .io import to_jsonable, write_json
+
+    if path == "-":
+        json.dump(to_jsonable(doc), sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        write_json(path, doc)
+
+
+class _Progress:
+    """One tqdm bar per finger on stderr (points tested, region size)."""
+
+    def __init__(self, n: int, quiet: bool, label: str = "") -> None:
+        self.bars: list[Any] = []
+        self.lock = threading.Lock()
+        if quiet:
+            return
+        from tqdm import tqdm
+
+        self.bars = [
+            tqdm(total=None, position=f, desc=f"{label}finger {f + 1}", unit="pt",
+                 file=sys.stderr, leave=True, dynamic_ncols=True, disable=None)
+            for f in range(n)
+        ]  # fmt: skip
+
+    def __call__(self, f: int, tested: int, size: int, done: bool) -> None:
+        if not self.bars:
+            return
+        with self.lock:
+            bar = self.bars[f]
+            bar.n = tested
+            bar.set_postfix_str(f"region {size}", refresh=True)
+
+    def close(self) -> None:
+        for b in self.bars:
+            b.close()
+
+
+def _say(quiet: bool, msg: str) -> None:
+    if not quiet:
+        print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
+
+
+# -- commands ------------------------------------------------------------------------------
+
+
+def cmd_quality(a: argparse.Namespace) -> int:
+    from .api import grasp_quality
+
+    _check_params(a)
+    surf = _surface(a)
+    centers = _centers_for(a, surf)
+    _say(a.quiet, "computing the grasp wrench space hull ...")
+    doc = grasp_quality(
+        surf, centers, mu=a.mu, cone_edges=a.cone_edges, patch_radius=a.patch_radius,
+        solver=a.solver, object_name=a.mesh, scale=a.scale,
+    )  # fmt: skip
+    g, pr, cc = doc["gws"], doc["prototype"], doc["crosscheck"]
+    out = sys.stderr if a.json == "-" else sys.stdout
+    print(f"object           {a.mesh}  ({surf.n_vertices} vertices)", file=out)
+    print(f"centres          {centers}  patch sizes {doc['patch_sizes']}", file=out)
+    print(f"prototype (I)    force closure {pr['force_closure']}  d_I {pr['inscribed_radius']:.6g}",
+          file=out)  # fmt: skip
+    print(f"grasp GWS        force closure {g['force_closure']} (rank {g['rank']}, min-weight LP "
+          f"{g['min_weight']:.3g})", file=out)  # fmt: skip
+    print(f"epsilon          hull {g['inscribed_radius']:.9g}   LP {g['epsilon_lp']:.9g}   "
+          f"ray bound {cc['epsilon_bound']:.6g}", file=out)  # fmt: skip
+    print(f"Chebyshev ball   radius {g['chebyshev_radius']:.6g}", file=out)
+    print(f"hull             {g['facets']} facets, {g['vertices']} vertices, "
+          f"{g['wrenches']} wrenches from {g['points']} points", file=out)  # fmt: skip
+    print(f"cross-check      support {cc['support']:.2e}  ray {cc['ray']:.2e}  non-extreme "
+          f"{cc['extreme']}  -> {'ok' if cc['ok'] else 'MISMATCH'}", file=out)  # fmt: skip
+    _emit_json(a.json, doc)
+    return 0
+
+
+def cmd_regions(a: argparse.Namespace) -> int:
+    from .regions import build_prototype, compute_regions  # noqa: F401
+
+    _check_params(a)
+    if a.verify < 0:
+        raise InputError(f"--verify must be >= 0, got {a.verify}")
+    surf = _surface(a)
+    centers = _centers_for(a, surf)
+    alpha = a.alpha if (a.alpha is not None or a.tws_radius is not None) else 0.5
+    _say(a.quiet, f"building the prototype: patches, GWS hull, search zones ({len(centers)} fingers)")
+    progress = _Progress(len(centers), a.quiet)
+    try:
+        res = compute_regions(
+            surf, centers, mu=a.mu, cone_edges=a.cone_edges, patch_radius=a.patch_radius,
+            alpha=None if a.tws_radius is not None else alpha, tws_radius=a.tws_radius,
+            inclusion=a.inclusion, solver=a.solver, parallel=not a.no_parallel,
+            progress=progress, object_name=a.mesh,
+        )  # fmt: skip
+    finally:
+        progress.close()
+    doc = res.to_json()
+    doc["parameters"]["scale"] = a.scale
+    if a.verify:
+        _say(a.quiet, f"certifying {a.verify} sampled family members by LP ...")
+        rep = res.verify_family(a.verify, seed=a.seed, solver=None)
+        doc["family"] = rep.as_dict()
+    out = sys.stderr if a.json == "-" else sys.stdout
+    p = res.prototype
+    print(f"{a.mesh}: d_I {p.gws_I.inscribed_radius:.6g}, TWS radius "
+          f"{doc['parameters']['tws_radius']:.6g}, GWS {p.gws.n_facets} facets / "
+          f"{len(p.gws.vertices)} vertices, inclusion {a.inclusion}", file=out)  # fmt: skip
+    print(f"{'finger':>6} {'centre':>8} {'patch':>6} {'zones':>6} {'region':>7}", file=out)
+    for f, c in enumerate(res.centers):
+        print(f"{f + 1:>6} {int(c):>8} {res.patch_sizes[f]:>6} {doc['zones'][f]:>6} "
+              f"{res.sizes[f]:>7}", file=out)  # fmt: skip
+    print(f"{'total':>6} {'':>8} {sum(res.patch_sizes):>6} {sum(doc['zones']):>6} "
+          f"{sum(res.sizes):>7}   ({doc['timings']['total_s']:.2f} s)", file=out)  # fmt: skip
+    if a.verify:
+        fam = doc["family"]
+        print(f"family: {fam['held']} of {fam['sampled']} sampled members hold the task "
+              f"(smallest margin {fam['min_margin']:.3g})", file=out)  # fmt: skip
+    _emit_json(a.json, doc)
+    return 0
+
+
+def cmd_backends(a: argparse.Namespace) -> int:
+    from .backends import available, kinds
+
+    names = available()
+    print(f"{'backend':<22} kinds")
+    for n in names:
+        print(f"{n:<22} {', '.join(kinds(n))}")
+    return 0
+
+
+def cmd_objects(a: argparse.Namespace) -> int:
+    from .objects import list_objects
+
+    for info in list_objects():
+        d = ", ".join(f"{k}={v:g}" for k, v in info.defaults.items())
+        print(f"builtin:{info.name:<8} {info.description} [{info.units}, {info.n_vertices} "
+              f"vertices] prototype {list(info.prototype)}; paper: {d}")  # fmt: skip
+    return 0
+
+
+def cmd_demo(a: argparse.Namespace) -> int:
+    from .demo import run_demo
+
+    return run_demo(a.out, quiet=a.quiet, pictures=not a.no_pictures)
+
+
+def cmd_render(a: argparse.Namespace) -> int:
+    from .demo import render_saved
+
+    if a.png is None and a.ply is None:
+        raise InputError("render: give --png OUT and/or --ply OUT")
+    render_saved(a.regions_json, a.png, a.ply)
+    return 0
+
+
+COMMANDS = {
+    "quality": cmd_quality,
+    "regions": cmd_regions,
+    "backends": cmd_backends,
+    "objects": cmd_objects,
+    "demo": cmd_demo,
+    "render": cmd_render,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        a = parser.parse_args(argv)
+        if a.version:
+            from . import __version__
+
+            print(__version__)
+            return 0
+        if not a.command:
+            parser.print_help()
+            return 0
+        return COMMANDS[a.command](a)
+    except ICRError as exc:
+        msg = " ".join(str(exc).split())
+        print(f"{PROG}: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug, not bad input: still one line unless debugging
+        if os.environ.get("ICR_OPT_DEBUG"):
+            raise
+        msg = " ".join(f"{type(exc).__name__}: {exc}".split())
+        print(f"{PROG}: internal error: {msg} (set ICR_OPT_DEBUG=1 for a traceback)", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
