@@ -56,13 +56,20 @@ def grasp_quality(
     return {
         "object": object_name or surface.name,
         "conventions": c,
-        "parameters": {"mu": float(mu), "cone_edges": int(cone_edges),
-                       "patch_radius": float(patch_radius), "solver": solver,
-                       "scale": float(scale)},  # fmt: skip
+        "parameters": {
+            "mu": float(mu),
+            "cone_edges": int(cone_edges),
+            "patch_radius": float(patch_radius),
+            "solver": solver,
+            "scale": float(scale),
+        },  # fmt: skip
         "centers": [int(x) for x in I],
         "patch_sizes": [len(pt[f]) for f in range(len(I))],
-        "prototype": {"inscribed_radius": gws_I.inscribed_radius,
-                      "force_closure": gws_I.force_closure, "rank": gws_I.rank},  # fmt: skip
+        "prototype": {
+            "inscribed_radius": gws_I.inscribed_radius,
+            "force_closure": gws_I.force_closure,
+            "rank": gws_I.rank,
+        },  # fmt: skip
         "gws": {
             "points": int(len(G)),
             "wrenches": int(len(gws.W)),

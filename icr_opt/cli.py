@@ -74,7 +74,9 @@ def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply coordinates, e.g. 1000 for metres -> millimetres")  # fmt: skip
     p.add_argument("--solver", default=None, help="LP/SOCP backend (see icr-opt backends)")
-    p.add_argument("--json", default=None, metavar="PATH", help="write the JSON result ('-' = stdout)")
+    p.add_argument(
+        "--json", default=None, metavar="PATH", help="write the JSON result ('-' = stdout)"
+    )
     p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
 
 
@@ -297,7 +299,9 @@ def cmd_regions(a: argparse.Namespace) -> int:
     surf = _surface(a)
     centers = _centers_for(a, surf)
     alpha = a.alpha if (a.alpha is not None or a.tws_radius is not None) else 0.5
-    _say(a.quiet, f"building the prototype: patches, GWS hull, search zones ({len(centers)} fingers)")
+    _say(
+        a.quiet, f"building the prototype: patches, GWS hull, search zones ({len(centers)} fingers)"
+    )
     progress = _Progress(len(centers), a.quiet)
     try:
         res = compute_regions(
@@ -402,7 +406,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if os.environ.get("ICR_OPT_DEBUG"):
             raise
         msg = " ".join(f"{type(exc).__name__}: {exc}".split())
-        print(f"{PROG}: internal error: {msg} (set ICR_OPT_DEBUG=1 for a traceback)", file=sys.stderr)
+        print(
+            f"{PROG}: internal error: {msg} (set ICR_OPT_DEBUG=1 for a traceback)", file=sys.stderr
+        )
         return 1
 
 

@@ -54,7 +54,9 @@ class Conventions:
     def from_profile(cls, profile: str = "paper", **overrides: Any) -> Conventions:
         """The named profile, with any choice overridden (``None`` keeps the profile's)."""
         if profile not in PROFILES:
-            raise InputError(f"unknown conventions profile {profile!r}; use one of {sorted(PROFILES)}")
+            raise InputError(
+                f"unknown conventions profile {profile!r}; use one of {sorted(PROFILES)}"
+            )
         base = PROFILES[profile]
         overrides = {k: v for k, v in overrides.items() if v is not None}
         return replace(base, **overrides) if overrides else base

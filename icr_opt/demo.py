@@ -38,7 +38,9 @@ def run_experiment(name: str, quiet: bool = True) -> dict[str, Any]:
     p = EXPERIMENTS[name]
     surf = load_surface(f"builtin:{name}", "paper")
     centers = prototype_grasp(name)
-    common = dict(mu=p["mu"], cone_edges=p["cone_edges"], alpha=p["alpha"], object_name=f"builtin:{name}")
+    common = dict(
+        mu=p["mu"], cone_edges=p["cone_edges"], alpha=p["alpha"], object_name=f"builtin:{name}"
+    )
     point = compute_regions(surf, centers, patch_radius=0.0, **common)  # type: ignore[arg-type]
     patch = compute_regions(surf, centers, patch_radius=p["patch_radius"], **common)  # type: ignore[arg-type]
     s0, sp = point.sizes, patch.sizes

@@ -145,9 +145,7 @@ def compute_wrench_space(
     local = np.searchsorted(verts, simp)
     rows = local.ravel()
     cols = np.repeat(inverse, simp.shape[1])
-    inc = sp.csr_matrix(
-        (np.ones(len(rows), dtype=bool), (rows, cols)), shape=(len(verts), len(A))
-    )
+    inc = sp.csr_matrix((np.ones(len(rows), dtype=bool), (rows, cols)), shape=(len(verts), len(A)))
     inc.sum_duplicates()
     inc.data[:] = True
     return WrenchSpace(W, point_of, edge_of, A, b, verts, inc, int(len(simp)), rank)

@@ -49,7 +49,6 @@ __all__ = [
 INCLUSION_TESTS = ("simple", "exact", "exact-patch", "coulomb")
 
 
-
 @dataclass
 class InclusionStats:
     """How many (point, zone) pairs each filter decided."""

@@ -76,8 +76,10 @@ def inscribed_ball(ws: WrenchSpace, backend: str | None = None, **opts: object) 
     backend = backend or DEFAULT_LP
     if ws.flat:
         return BallQuality(0.0, 0.0, np.zeros(6), backend)
-    x = _need(solve(build_inscribed_ball_lp(ws.A, ws.b, True), backend, **opts), "epsilon LP")
-    eps = float(x[0]) if ws.force_closure else 0.0
+    eps = 0.0  # the origin outside (or on) the hull: the centred LP is infeasible, epsilon 0
+    if ws.force_closure:
+        lp = build_inscribed_ball_lp(ws.A, ws.b, True)
+        eps = float(_need(solve(lp, backend, **opts), "epsilon LP")[0])
     y = _need(solve(build_inscribed_ball_lp(ws.A, ws.b, False), backend, **opts), "Chebyshev LP")
     return BallQuality(max(eps, 0.0), float(y[-1]), y[:-1].copy(), backend)
 

@@ -118,8 +118,10 @@ def build_prototype(
     t1 = time.perf_counter()
     gws_I = compute_wrench_space(*wrench_matrix(W, I))
     if not gws_I.force_closure:
-        why = "its wrenches are flat (rank %d < 6)" % gws_I.rank if gws_I.flat else (
-            "the origin is not strictly inside its GWS"
+        why = (
+            f"its wrenches are flat (rank {gws_I.rank} < 6)"
+            if gws_I.flat
+            else ("the origin is not strictly inside its GWS")
         )
         raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
     gws = gws_I if patch_radius == 0 else compute_wrench_space(*wrench_matrix(W, grasp))
@@ -190,7 +192,9 @@ class _FingerGrower:
                 surf = self.p.surface
                 G = wrench_map(surf.points[s], surf.lam)
                 c = Az @ G
-                sup = coulomb_support(c, surf.normals[s], self.p.model.mu, self.p.model.center_wrench)
+                sup = coulomb_support(
+                    c, surf.normals[s], self.p.model.mu, self.p.model.center_wrench
+                )
                 if np.any(sup - rz < tol.zone_slack):
                     self.stats.necessary += 1
                     st[i] = -1
@@ -333,9 +337,7 @@ class Regions:
             "regions": [[int(v) for v in r] for r in self.regions],
             "region_sizes": self.sizes,
             "tested": self.tested,
-            "inclusion_stats": [
-                {k: v for k, v in vars(s).items()} for s in self.stats
-            ],
+            "inclusion_stats": [{k: v for k, v in vars(s).items()} for s in self.stats],
             "timings": dict(self.timings),
         }
 
@@ -357,7 +359,9 @@ def grow_regions(
 ) -> tuple[list[np.ndarray], list[int], list[InclusionStats], float]:
     """Algorithm 1 for every finger. Returns regions, points tested, stats and seconds."""
     if inclusion not in INCLUSION_TESTS:
-        raise InputError(f"unknown inclusion test {inclusion!r}; use one of {list(INCLUSION_TESTS)}")
+        raise InputError(
+            f"unknown inclusion test {inclusion!r}; use one of {list(INCLUSION_TESTS)}"
+        )
     if inclusion == "coulomb" and proto.model.soft_mu:
         raise InputError("the coulomb test models the plain friction cone; drop the soft finger")
     if inclusion != "simple":
@@ -370,7 +374,9 @@ def grow_regions(
         if need not in kinds(solver):
             raise InputError(f"solver {solver!r} cannot solve {need.upper()}s")
     F = len(proto.centers)
-    growers = [_FingerGrower(proto, f, inclusion, solver, dict(solver_opts or {})) for f in range(F)]
+    growers = [
+        _FingerGrower(proto, f, inclusion, solver, dict(solver_opts or {})) for f in range(F)
+    ]
     if parallel is None:
         parallel = (os.cpu_count() or 1) > 1 and F > 1
     t = time.perf_counter()
@@ -436,20 +442,21 @@ def compute_regions(
     timings = dict(proto.timings)
     timings["regions_s"] = dt
     timings["total_s"] = time.perf_counter() - t0
-    params = {
+    used_solver: str | None = solver if inclusion != "simple" else None
+    if inclusion != "simple" and solver is None:
+        from .backends import DEFAULT_LP, DEFAULT_SOCP
+
+        used_solver = DEFAULT_SOCP if inclusion == "coulomb" else DEFAULT_LP
+    params: dict[str, Any] = {
         "mu": float(mu),
         "cone_edges": int(cone_edges),
         "patch_radius": float(patch_radius),
         "alpha": None if alpha is None else float(alpha),
         "tws_radius": float(proto.task.radius) if isinstance(proto.task, BallTask) else None,
         "inclusion": inclusion,
-        "solver": solver if inclusion != "simple" else None,
+        "solver": used_solver,
     }
-    if inclusion != "simple" and solver is None:
-        from .backends import DEFAULT_LP, DEFAULT_SOCP
-
-        params["solver"] = DEFAULT_SOCP if inclusion == "coulomb" else DEFAULT_LP
     return Regions(
-        proto, regions, inclusion, params["solver"], params, tested, stats, timings,
+        proto, regions, inclusion, used_solver, params, tested, stats, timings,
         object_name or surface.name,
     )  # fmt: skip

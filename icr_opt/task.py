@@ -57,9 +57,7 @@ class PolytopeTask:
 Task = BallTask | PolytopeTask
 
 
-def ball_task(
-    d_I: float, alpha: float | None = None, tws_radius: float | None = None
-) -> BallTask:
+def ball_task(d_I: float, alpha: float | None = None, tws_radius: float | None = None) -> BallTask:
     """The ball TWS of the paper: ``rho = alpha d_I`` or an absolute ``tws_radius``."""
     if tws_radius is not None and tws_radius > 0:
         return BallTask(float(tws_radius), None)

@@ -13,9 +13,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-DATA = Path(os.environ.get("ICR_REFERENCE_DATA", Path(__file__).resolve().parents[2] / "shared" / "data" / "icrcpp"))
-if not DATA.is_dir():  # the repository's own copy-free layout: data lives beside the checkout
-    DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "icrcpp"
+#: The icrcpp reference models and vectors: $ICR_REFERENCE_DATA, else the copy in tests/data.
+DATA = Path(os.environ.get("ICR_REFERENCE_DATA", Path(__file__).parent / "data" / "icrcpp"))
 
 
 def have_reference() -> bool:
@@ -27,14 +26,14 @@ requires_reference = pytest.mark.skipif(
 )
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reference_vectors() -> list[dict]:
     if not have_reference():
         return []
     return json.loads((DATA / "vectors.json").read_text())["vectors"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reference_surface(model: str, profile: str = "icrcpp"):
     from icr_opt.surface import Surface
 

@@ -26,7 +26,9 @@ from icr_opt.surface import Surface, UndefinedNormalsWarning
 
 
 def _gws(surface, idx, mu=0.5, L=8, center=False):
-    W = primitive_wrenches(surface.points, surface.normals, surface.lam, ContactModel(mu, L, center))
+    W = primitive_wrenches(
+        surface.points, surface.normals, surface.lam, ContactModel(mu, L, center)
+    )
     return compute_wrench_space(*wrench_matrix(W, idx))
 
 
@@ -89,7 +91,9 @@ def test_soft_finger_wrenches():
     n = np.array([[0.0, 0.0, 1.0]])
     W = primitive_wrenches(np.zeros((1, 3)), n, 1.0, ContactModel(1.0, 4, soft_mu=0.1))
     assert W.shape == (1, 6, 6)
-    assert np.allclose(W[0, 4], [0, 0, 1, 0, 0, 0.1]) and np.allclose(W[0, 5], [0, 0, 1, 0, 0, -0.1])
+    assert np.allclose(W[0, 4], [0, 0, 1, 0, 0, 0.1]) and np.allclose(
+        W[0, 5], [0, 0, 1, 0, 0, -0.1]
+    )
 
 
 @pytest.mark.parametrize("bad", [dict(mu=0), dict(mu=-1), dict(cone_edges=2)])
@@ -127,7 +131,9 @@ def test_edge_graph_weights(box_surface):
     g = box_surface.graph
     assert (g != g.T).nnz == 0
     i, j = g.nonzero()
-    assert np.allclose(g[i, j].A1, np.linalg.norm(box_surface.vertices[i] - box_surface.vertices[j], axis=1))
+    assert np.allclose(
+        g[i, j].A1, np.linalg.norm(box_surface.vertices[i] - box_surface.vertices[j], axis=1)
+    )
 
 
 def test_mesh_validation(tmp_path):
@@ -160,7 +166,9 @@ def test_undefined_normals_are_excluded_with_a_warning():
 
 def test_profiles_and_overrides():
     c = Conventions.from_profile("icrcpp", patch_metric="edge")
-    assert c.normals == "file" and c.center_wrench and c.patch_metric == "edge" and c.origin == "zero"
+    assert (
+        c.normals == "file" and c.center_wrench and c.patch_metric == "edge" and c.origin == "zero"
+    )
     assert Conventions.from_profile("paper", origin="1,2,3").origin == (1.0, 2.0, 3.0)
     with pytest.raises(InputError):
         Conventions.from_profile("nope")
@@ -178,9 +186,7 @@ def test_scale_converts_units():
 def test_file_normals_and_origin_icrcpp():
     s = reference_surface("sphere")
     assert np.allclose(s.origin, 0) and s.conventions.normals == "file"
-    vn = np.loadtxt(
-        [ln[3:] for ln in open(s.name) if ln.startswith("vn ")], dtype=float
-    )
+    vn = np.loadtxt([ln[3:] for ln in open(s.name) if ln.startswith("vn ")], dtype=float)
     assert np.allclose(s.normals, vn / np.linalg.norm(vn, axis=1, keepdims=True))
 
 

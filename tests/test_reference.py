@@ -31,7 +31,9 @@ def _run(v, **kw):
 @pytest.mark.parametrize(
     "v",
     [
-        pytest.param(v, id=vector_id(v), marks=[pytest.mark.slow] if v["patch_radius"] >= 10 else [])
+        pytest.param(
+            v, id=vector_id(v), marks=[pytest.mark.slow] if v["patch_radius"] >= 10 else []
+        )
         for v in VECTORS
     ],
 )
