@@ -252,11 +252,16 @@ def crosscheck_hull(
         vv = int(np.flatnonzero(np.all(Wd == W[v], axis=1))[0])
         if solve(_extreme_lp(Wd, vv), backend).status == "optimal":
             extreme += 1
+    ball = inscribed_ball(ws, backend)
+    if not ws.force_closure:  # rays from an origin outside the hull are undefined: skip them
+        return CrossCheck(
+            sup, extreme, 0.0, ws.inscribed_radius, ball.epsilon, 0.0, len(fj), len(vj), 0,
+            tolerance,
+        )  # fmt: skip
     U = random_directions(n_directions, seed)
     r_lp = ray_distances_lp(W, U, backend)
     r_hull = ws.ray_distance(U)
     ray = float(np.max(np.abs(r_lp - r_hull)))
-    ball = inscribed_ball(ws, backend)
     return CrossCheck(
         sup, extreme, ray, ws.inscribed_radius, ball.epsilon, float(max(r_lp.min(), 0)),
         len(fj), len(vj), n_directions, tolerance,
