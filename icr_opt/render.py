@@ -12,7 +12,6 @@ friendly palette (Okabe-Ito).
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -354,22 +353,11 @@ def render_regions(
 
 
 def _atomic_write(path: str | os.PathLike[str], write: Callable[[str], None]) -> str:
-    """Write a file through ``write(tmp_path)`` then move it over ``path`` in one step."""
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        dir=directory, prefix="." + os.path.basename(path) + ".", suffix=".tmp"
-    )
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    """Write through :func:`icr_opt.io.atomic_write` and return the path."""
+    from .io import atomic_write
+
+    atomic_write(path, write)
+    return os.fspath(path)
 
 
 def render_comparison(
