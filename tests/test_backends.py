@@ -245,7 +245,16 @@ def test_bad_option_is_backend_error(name: str) -> None:
 
 
 def test_status_set() -> None:
-    assert STATUS == {"optimal", "infeasible", "unbounded", "max_iter", "error"}
+    assert STATUS == {
+        "optimal",
+        "infeasible",
+        "unbounded",
+        "max_iter",
+        "time_limit",
+        "inaccurate",
+        "error",
+    }
+    assert {s for s in Status if s.answered} == {"optimal", "infeasible", "unbounded"}
     assert Status.OPTIMAL == "optimal"
     assert Solution(status="infeasible").found is False
     with pytest.raises(ProblemError):

@@ -2,7 +2,8 @@
 
 Each backend is a module ``<name>_.py`` exposing ``solve_lp(problem, **kwargs)`` (and
 ``solve_socp`` where the solver does cones) that returns a :class:`Solution` with a status from
-the shared set :data:`STATUS`. The registry below only *looks* for solvers
+the shared set :data:`STATUS`, and ``time_limit_options(seconds, solver)``, the solver's own
+settings for a time limit (empty where it has none). The registry below only *looks* for solvers
 (:func:`importlib.util.find_spec`); a solver module is imported when its backend is first used,
 so ``import icr_opt.backends`` stays fast and never imports cvxpy, qpsolvers, osqp or clarabel.
 
@@ -27,12 +28,23 @@ Examples
 >>> sol = solve(LinearProgram(c=[1.0], lb=[2.0]))
 >>> sol.status, round(sol.objective, 6)
 (<Status.OPTIMAL: 'optimal'>, 2.0)
+
+Faults
+------
+:func:`solve` raises :class:`BackendError` when a solver crashes; :func:`try_solve` returns an
+``"error"`` :class:`Solution` instead, which is what region growth uses. ``time_limit=seconds``
+is understood by both: it is handed to the solver as its own time-limit setting where it has
+one (highs, clarabel, osqp, and the cvxpy / qpsolvers solvers listed in their modules), and a
+call that runs past it is reported as ``"time_limit"`` whatever the solver answered, so a
+solver without a limit of its own (daqp) is held to it too, after the fact.
 """
 
 from __future__ import annotations
 
 import functools
 import importlib
+import math
+import time
 from dataclasses import dataclass
 from importlib.util import find_spec
 from types import ModuleType
@@ -60,6 +72,7 @@ __all__ = [
     "kinds",
     "problem_kind",
     "solve",
+    "try_solve",
 ]
 
 #: Backend used by :func:`solve` for LPs when none is named.
@@ -116,11 +129,30 @@ class Backend:
         return importlib.import_module(f"{__name__}.{self.module}")
 
     def _call(self, func: str, problem: LinearProgram, kwargs: dict[str, Any]) -> Solution:
-        fn = getattr(self.load(), func)
+        module = self.load()
+        fn = getattr(module, func)
+        kwargs = dict(kwargs)
+        limit = _time_limit(kwargs.pop("time_limit", None))
+        if limit is not None:
+            native = getattr(module, "time_limit_options", None)
+            if native is not None:
+                kwargs = {**native(limit, self.solver), **kwargs}  # the caller's own keys win
         if self.solver is not None:
             kwargs = {"solver": self.solver, **kwargs}
+        start = time.perf_counter()
         sol: Solution = fn(problem, **kwargs)
+        elapsed = time.perf_counter() - start
         sol.backend = self.name
+        if limit is not None and elapsed > limit and sol.status is not Status.TIME_LIMIT:
+            sol = Solution(
+                status=Status.TIME_LIMIT,
+                backend=self.name,
+                solve_time=elapsed,
+                raw_status=(
+                    f"returned {sol.status.value} ({sol.raw_status}) after {elapsed:.3g} s, "
+                    f"past time_limit={limit:g} s"
+                ),
+            )
         return sol
 
     def solve_lp(self, problem: LinearProgram, **kwargs: Any) -> Solution:
@@ -143,6 +175,19 @@ class Backend:
         if problem_kind(problem) == "socp":
             return self.solve_socp(problem, **kwargs)  # type: ignore[arg-type]
         return self.solve_lp(problem, **kwargs)
+
+
+def _time_limit(value: Any) -> float | None:
+    """``time_limit`` as positive seconds; None (or +inf) for no limit."""
+    if value is None:
+        return None
+    try:
+        seconds = float(value)
+    except (TypeError, ValueError):
+        raise ProblemError(f"time_limit must be a number of seconds, not {value!r}") from None
+    if math.isnan(seconds) or seconds <= 0:
+        raise ProblemError(f"time_limit must be a positive number of seconds, not {value!r}")
+    return None if math.isinf(seconds) else seconds
 
 
 def problem_kind(problem: LinearProgram) -> str:
@@ -273,7 +318,8 @@ def solve(problem: LinearProgram, backend: str | None = None, **kwargs: Any) -> 
     backend : str, optional
         Registry name; default :data:`DEFAULT_LP` for LPs, :data:`DEFAULT_SOCP` for SOCPs.
     **kwargs
-        Passed unchanged to the solver.
+        Passed unchanged to the solver, except ``time_limit`` (seconds, see the module
+        docstring): a run past it comes back as ``"time_limit"``.
 
     Returns
     -------
@@ -284,11 +330,40 @@ def solve(problem: LinearProgram, backend: str | None = None, **kwargs: Any) -> 
     BackendNotFound
         If ``backend`` is unknown or not installed.
     ProblemError
-        If the backend cannot solve this kind of problem.
+        If the backend cannot solve this kind of problem, or ``time_limit`` is not positive.
     BackendError
-        If the solver crashes.
+        If the solver crashes (:func:`try_solve` returns an ``"error"`` Solution instead).
     """
     kind = problem_kind(problem)
     if backend is None:
         backend = DEFAULT_SOCP if kind == "socp" else DEFAULT_LP
     return get_backend(backend).solve(problem, **kwargs)
+
+
+def try_solve(problem: LinearProgram, backend: str | None = None, **kwargs: Any) -> Solution:
+    """:func:`solve`, with a solver that raises turned into an ``"error"`` :class:`Solution`.
+
+    Whatever the solver raises (:class:`BackendError`, or its own exception escaping the backend
+    module) comes back as ``status="error"`` with ``raw_status`` naming the exception, so the
+    caller can count it, retry on another backend, or treat it as "no answer". It is never an
+    infeasibility certificate. Mistakes of the caller still raise before any solver runs.
+
+    Raises
+    ------
+    BackendNotFound
+        If ``backend`` is unknown or not installed.
+    ProblemError
+        If the backend cannot solve this kind of problem, or ``time_limit`` is not positive.
+    """
+    kind = problem_kind(problem)
+    if backend is None:
+        backend = DEFAULT_SOCP if kind == "socp" else DEFAULT_LP
+    chosen = get_backend(backend)
+    if kind not in chosen.kinds:
+        chosen.solve(problem, **kwargs)  # raises the ProblemError that names the capable ones
+    _time_limit(kwargs.get("time_limit"))
+    start = time.perf_counter()
+    try:
+        return chosen.solve(problem, **kwargs)
+    except Exception as exc:  # noqa: BLE001 - every solver fault becomes a status
+        return Solution.failed(chosen.name, exc, time.perf_counter() - start)

@@ -20,26 +20,31 @@ from ..exceptions import BackendError
 from ._common import as_csc, finish, timer
 from .problem import LinearProgram, SecondOrderConeProgram, Solution, Status
 
-__all__ = ["STATUS_MAP", "solve_lp", "solve_socp"]
+__all__ = ["STATUS_MAP", "solve_lp", "solve_socp", "time_limit_options"]
 
 NAME = "clarabel"
 
 #: ``str(clarabel.SolverStatus)`` -> shared status. The "Almost" variants (only the reduced
-#: tolerances were met) are MAX_ITER: the solver stopped short of the requested accuracy.
+#: tolerances were met) are INACCURATE: the solver stopped short of the requested accuracy.
 STATUS_MAP: dict[str, Status] = {
     "Solved": Status.OPTIMAL,
-    "AlmostSolved": Status.MAX_ITER,
+    "AlmostSolved": Status.INACCURATE,
     "PrimalInfeasible": Status.INFEASIBLE,
-    "AlmostPrimalInfeasible": Status.MAX_ITER,
+    "AlmostPrimalInfeasible": Status.INACCURATE,
     "DualInfeasible": Status.UNBOUNDED,
-    "AlmostDualInfeasible": Status.MAX_ITER,
+    "AlmostDualInfeasible": Status.INACCURATE,
     "MaxIterations": Status.MAX_ITER,
-    "MaxTime": Status.MAX_ITER,
+    "MaxTime": Status.TIME_LIMIT,
     "NumericalError": Status.ERROR,
     "InsufficientProgress": Status.ERROR,
     "CallbackTerminated": Status.ERROR,
     "Unsolved": Status.ERROR,
 }
+
+
+def time_limit_options(seconds: float, solver: str | None = None) -> dict[str, Any]:
+    """Clarabel's ``time_limit`` setting (seconds)."""
+    return {"time_limit": float(seconds)}
 
 
 def _solve(problem: LinearProgram, kwargs: dict[str, Any]) -> Solution:

@@ -17,21 +17,41 @@ from ..exceptions import BackendError
 from ._common import finish, require_lp, timer
 from .problem import LinearProgram, SecondOrderConeProgram, Solution, Status
 
-__all__ = ["STATUS_MAP", "installed", "solve_lp", "solve_socp", "supports_socp"]
+__all__ = [
+    "STATUS_MAP",
+    "TIME_LIMIT_KEYS",
+    "installed",
+    "solve_lp",
+    "solve_socp",
+    "supports_socp",
+    "time_limit_options",
+]
 
 #: cvxpy status string -> shared status. "_inaccurate" variants (the solver stopped short of
-#: its tolerances, e.g. SCS at ``max_iters``) are MAX_ITER; ``infeasible_or_unbounded`` cannot
-#: be told apart, hence ERROR.
+#: its tolerances, e.g. SCS at ``max_iters``) are INACCURATE; ``infeasible_or_unbounded`` cannot
+#: be told apart, hence ERROR. ``user_limit`` (an iteration or time limit; cvxpy does not say
+#: which) is MAX_ITER, and TIME_LIMIT when the call ran past the ``time_limit`` it was given.
 STATUS_MAP: dict[str, Status] = {
     "optimal": Status.OPTIMAL,
-    "optimal_inaccurate": Status.MAX_ITER,
+    "optimal_inaccurate": Status.INACCURATE,
     "infeasible": Status.INFEASIBLE,
-    "infeasible_inaccurate": Status.MAX_ITER,
+    "infeasible_inaccurate": Status.INACCURATE,
     "unbounded": Status.UNBOUNDED,
-    "unbounded_inaccurate": Status.MAX_ITER,
+    "unbounded_inaccurate": Status.INACCURATE,
     "infeasible_or_unbounded": Status.ERROR,
     "user_limit": Status.MAX_ITER,
     "solver_error": Status.ERROR,
+}
+
+#: cvxpy solver name -> the keyword of ``Problem.solve`` that sets its time limit (seconds).
+#: SCIPY takes it inside ``scipy_options`` (its default method is HiGHS); DAQP and ECOS have none.
+TIME_LIMIT_KEYS: dict[str, str] = {
+    "CLARABEL": "time_limit",
+    "HIGHS": "time_limit",
+    "OSQP": "time_limit",
+    "SCS": "time_limit_secs",
+    "GUROBI": "TimeLimit",
+    "MOSEK": "mosek_params",
 }
 
 
@@ -40,6 +60,17 @@ def installed() -> list[str]:
     import cvxpy
 
     return list(cvxpy.installed_solvers())
+
+
+def time_limit_options(seconds: float, solver: str | None = None) -> dict[str, Any]:
+    """The ``Problem.solve`` keyword that sets ``solver``'s time limit, if it has one."""
+    name = (solver or "").upper()
+    if name == "SCIPY":
+        return {"scipy_options": {"time_limit": float(seconds)}}
+    if name == "MOSEK":
+        return {"mosek_params": {"MSK_DPAR_OPTIMIZER_MAX_TIME": float(seconds)}}
+    key = TIME_LIMIT_KEYS.get(name)
+    return {} if key is None else {key: float(seconds)}
 
 
 def supports_socp(solver: str) -> bool:

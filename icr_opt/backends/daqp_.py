@@ -11,7 +11,9 @@ control the proximal weight.
 Bounds go in the first ``n`` entries of ``blower``/``bupper`` (``+-1e30`` for infinity) when any
 is finite; rows of ``A`` are ``[A_ub; A_eq]`` with ``sense = 0`` (inequality) / ``5``
 (equality). Dense only: sparse input is densified. Keyword arguments go unchanged into
-``daqp.solve`` as settings (``primal_tol``, ``iter_limit``, ``eps_prox``, ...).
+``daqp.solve`` as settings (``primal_tol``, ``iter_limit``, ``eps_prox``, ...). DAQP has no
+time limit of its own: a ``time_limit`` given to :func:`icr_opt.backends.solve` is only checked
+after the call returns.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from ..exceptions import BackendError
 from ._common import BIG, as_dense, finish, require_lp, timer
 from .problem import LinearProgram, Solution, Status
 
-__all__ = ["STATUS_MAP", "solve_lp"]
+__all__ = ["STATUS_MAP", "solve_lp", "time_limit_options"]
 
 NAME = "daqp"
 
@@ -51,6 +53,11 @@ _FLAG_NAMES = {
     -5: "EXIT_NONCONVEX",
     -6: "EXIT_OVERDETERMINED_INITIAL",
 }
+
+
+def time_limit_options(seconds: float, solver: str | None = None) -> dict[str, Any]:
+    """None: DAQP has no time limit (the registry checks the elapsed time afterwards)."""
+    return {}
 
 
 def solve_lp(problem: LinearProgram, **kwargs: Any) -> Solution:

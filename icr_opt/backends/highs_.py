@@ -2,7 +2,8 @@
 
 Keyword arguments go unchanged into ``linprog(..., options=kwargs)`` (e.g. ``presolve``,
 ``time_limit``, ``dual_feasibility_tolerance``); ``method`` may be overridden
-(``"highs-ds"``, ``"highs-ipm"``).
+(``"highs-ds"``, ``"highs-ipm"``). scipy reports HiGHS's iteration and time limits both as
+status 1; the message tells them apart (``"Time limit reached"``).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from ..exceptions import BackendError
 from ._common import finish, require_lp, timer
 from .problem import LinearProgram, Solution, Status
 
-__all__ = ["STATUS_MAP", "solve_lp"]
+__all__ = ["STATUS_MAP", "solve_lp", "time_limit_options"]
 
 NAME = "highs"
 
@@ -23,11 +24,16 @@ NAME = "highs"
 #: "unbounded or infeasible" into 4 (numerical difficulties), hence ERROR.
 STATUS_MAP: dict[int, Status] = {
     0: Status.OPTIMAL,
-    1: Status.MAX_ITER,  # iteration or time limit
+    1: Status.MAX_ITER,  # iteration limit; a time limit is told apart by the message
     2: Status.INFEASIBLE,
     3: Status.UNBOUNDED,
     4: Status.ERROR,
 }
+
+
+def time_limit_options(seconds: float, solver: str | None = None) -> dict[str, Any]:
+    """HiGHS's own ``time_limit`` option (seconds)."""
+    return {"time_limit": float(seconds)}
 
 
 def solve_lp(problem: LinearProgram, **kwargs: Any) -> Solution:
@@ -69,4 +75,8 @@ def solve_lp(problem: LinearProgram, **kwargs: Any) -> Solution:
         )
     except Exception as exc:  # scipy raises ValueError/TypeError on bad options
         raise BackendError(f"highs (scipy.optimize.linprog) failed: {exc}") from exc
-    return finish(NAME, problem, STATUS_MAP, int(res.status), res.x, start, str(res.message))
+    key = int(res.status)
+    status_map: dict[int, Status] = STATUS_MAP
+    if key == 1 and "time limit" in str(res.message).lower():
+        status_map = {**STATUS_MAP, 1: Status.TIME_LIMIT}
+    return finish(NAME, problem, status_map, key, res.x, start, str(res.message))

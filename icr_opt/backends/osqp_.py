@@ -20,25 +20,31 @@ from ..exceptions import BackendError
 from ._common import BIG, finish, require_lp, row_form, timer
 from .problem import LinearProgram, Solution, Status
 
-__all__ = ["STATUS_MAP", "solve_lp"]
+__all__ = ["STATUS_MAP", "solve_lp", "time_limit_options"]
 
 NAME = "osqp"
 
 #: ``osqp.SolverStatus`` member name -> shared status. The "inaccurate" variants (OSQP hit a
-#: limit with only the loosened tolerances met) are MAX_ITER; ``raw_status`` keeps OSQP's string.
+#: limit with only the loosened tolerances met) are INACCURATE; ``raw_status`` keeps OSQP's
+#: string.
 STATUS_MAP: dict[str, Status] = {
     "OSQP_SOLVED": Status.OPTIMAL,
-    "OSQP_SOLVED_INACCURATE": Status.MAX_ITER,
+    "OSQP_SOLVED_INACCURATE": Status.INACCURATE,
     "OSQP_PRIMAL_INFEASIBLE": Status.INFEASIBLE,
-    "OSQP_PRIMAL_INFEASIBLE_INACCURATE": Status.MAX_ITER,
+    "OSQP_PRIMAL_INFEASIBLE_INACCURATE": Status.INACCURATE,
     "OSQP_DUAL_INFEASIBLE": Status.UNBOUNDED,
-    "OSQP_DUAL_INFEASIBLE_INACCURATE": Status.MAX_ITER,
+    "OSQP_DUAL_INFEASIBLE_INACCURATE": Status.INACCURATE,
     "OSQP_MAX_ITER_REACHED": Status.MAX_ITER,
-    "OSQP_TIME_LIMIT_REACHED": Status.MAX_ITER,
+    "OSQP_TIME_LIMIT_REACHED": Status.TIME_LIMIT,
     "OSQP_NON_CVX": Status.ERROR,
     "OSQP_SIGINT": Status.ERROR,
     "OSQP_UNSOLVED": Status.ERROR,
 }
+
+
+def time_limit_options(seconds: float, solver: str | None = None) -> dict[str, Any]:
+    """OSQP's ``time_limit`` setting (seconds; OSQP reads 0 as no limit, so keep it positive)."""
+    return {"time_limit": max(float(seconds), 1e-9)}
 
 
 def solve_lp(problem: LinearProgram, **kwargs: Any) -> Solution:

@@ -47,24 +47,40 @@ class Status(str, Enum):
     ``UNBOUNDED``
         The solver certified that the objective is unbounded below (dual infeasibility).
     ``MAX_ITER``
-        The solver stopped short of its requested accuracy: an iteration or time limit, or a
-        reduced-accuracy answer (the "inaccurate" / "almost" statuses, whatever they claim;
-        :attr:`Solution.raw_status` says which).
+        The solver stopped at its iteration limit.
+    ``TIME_LIMIT``
+        The solver stopped at its time limit, or the call ran past the ``time_limit`` given to
+        :func:`icr_opt.backends.solve` (whatever the solver then said).
+    ``INACCURATE``
+        A reduced-accuracy answer: the "inaccurate" / "almost" statuses, whatever they claim
+        (solved, infeasible or unbounded; :attr:`Solution.raw_status` says which). It is never
+        read as infeasible.
     ``ERROR``
-        Anything else: numerical failure, or a failure whose cause the backend cannot tell.
+        Anything else: numerical failure, a solver that raised (see
+        :func:`icr_opt.backends.try_solve`), or a failure whose cause the backend cannot tell.
+
+    Only ``OPTIMAL``, ``INFEASIBLE`` and ``UNBOUNDED`` are answers (:attr:`answered`).
     """
 
     OPTIMAL = "optimal"
     INFEASIBLE = "infeasible"
     UNBOUNDED = "unbounded"
     MAX_ITER = "max_iter"
+    TIME_LIMIT = "time_limit"
+    INACCURATE = "inaccurate"
     ERROR = "error"
+
+    @property
+    def answered(self) -> bool:
+        """True for the certified answers: optimal, infeasible, unbounded."""
+        return self in (Status.OPTIMAL, Status.INFEASIBLE, Status.UNBOUNDED)
 
     def __str__(self) -> str:
         return self.value
 
 
-#: The shared status strings, ``{"optimal", "infeasible", "unbounded", "max_iter", "error"}``.
+#: The shared status strings: ``optimal``, ``infeasible``, ``unbounded``, ``max_iter``,
+#: ``time_limit``, ``inaccurate`` and ``error``.
 STATUS: frozenset[str] = frozenset(s.value for s in Status)
 
 
@@ -285,3 +301,14 @@ class Solution:
     def found(self) -> bool:
         """True when ``status == "optimal"``."""
         return self.status is Status.OPTIMAL
+
+    @classmethod
+    def failed(cls, backend: str, exc: BaseException, solve_time: float = 0.0) -> Solution:
+        """An ``ERROR`` solution for a solver that raised ``exc`` (the message is kept)."""
+        cause = exc.__cause__ if exc.__cause__ is not None else exc
+        return cls(
+            status=Status.ERROR,
+            backend=backend,
+            solve_time=solve_time,
+            raw_status=f"raised {type(cause).__name__}: {exc}",
+        )

@@ -25,7 +25,15 @@ from ..exceptions import BackendError
 from ._common import as_csc, as_dense, finish, require_lp, timer
 from .problem import LinearProgram, Solution, Status
 
-__all__ = ["EPS", "STATUS_MAP", "ZERO_P_OK", "installed", "solve_lp"]
+__all__ = [
+    "EPS",
+    "STATUS_MAP",
+    "TIME_LIMIT_KEYS",
+    "ZERO_P_OK",
+    "installed",
+    "solve_lp",
+    "time_limit_options",
+]
 
 #: Regulariser ``P = EPS * I`` for solvers outside :data:`ZERO_P_OK`.
 EPS = 1e-8
@@ -35,6 +43,23 @@ ZERO_P_OK: frozenset[str] = frozenset({"clarabel", "daqp", "highs", "osqp", "scs
 
 #: ``Solution.found`` -> shared status (see the module docstring for why False is ERROR).
 STATUS_MAP: dict[bool, Status] = {True: Status.OPTIMAL, False: Status.ERROR}
+
+
+#: qpsolvers solver -> the solver setting for its time limit (seconds); qpsolvers passes
+#: solver settings through. DAQP has none.
+TIME_LIMIT_KEYS: dict[str, str] = {
+    "clarabel": "time_limit",
+    "highs": "time_limit",
+    "osqp": "time_limit",
+    "scs": "time_limit_secs",
+    "gurobi": "TimeLimit",
+}
+
+
+def time_limit_options(seconds: float, solver: str | None = None) -> dict[str, Any]:
+    """The solver setting that sets ``solver``'s time limit, if it has one."""
+    key = TIME_LIMIT_KEYS.get((solver or "").lower())
+    return {} if key is None else {key: float(seconds)}
 
 
 def installed() -> list[str]:
