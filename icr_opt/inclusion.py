@@ -51,18 +51,40 @@ INCLUSION_TESTS = ("simple", "exact", "exact-patch", "coulomb")
 
 @dataclass
 class InclusionStats:
-    """How many (point, zone) pairs each filter decided."""
+    """How many (point, zone) pairs each filter decided.
+
+    Attributes
+    ----------
+    simple, necessary : int
+        Pairs decided by the simple test and by the necessary (per-constraint) filter.
+    solved : int
+        Problems handed to a solver (a retry on the fallback counts once more).
+    feasible : int
+        Problems whose final answer was ``optimal`` (filled).
+    unsolved : int
+        Problems with no answer from any backend tried (neither ``optimal`` nor ``infeasible``:
+        an error, a raised exception, an iteration or time limit, an inaccurate status); each
+        counts as *not filled*, which can only shrink a region.
+    fallback : int
+        Problems retried on the fallback backend because the primary gave no answer.
+    solve_s : float
+        Seconds spent in solver calls.
+    by_status : dict
+        Primary-backend status -> count; the fallback's under ``"fallback:<status>"``.
+    """
 
     simple: int = 0
     necessary: int = 0
     solved: int = 0
     feasible: int = 0
     unsolved: int = 0
+    fallback: int = 0
     solve_s: float = 0.0
     by_status: dict[str, int] = field(default_factory=dict)
 
     def merge(self, other: InclusionStats) -> None:
-        for k in ("simple", "necessary", "solved", "feasible", "unsolved", "solve_s"):
+        """Add ``other``'s counts into this one."""
+        for k in ("simple", "necessary", "solved", "feasible", "unsolved", "fallback", "solve_s"):
             setattr(self, k, getattr(self, k) + getattr(other, k))
         for k, v in other.by_status.items():
             self.by_status[k] = self.by_status.get(k, 0) + v

@@ -144,13 +144,22 @@ class _FingerGrower:
     """Breadth-first growth of one region, with the per-point cache of filled zones (``Pi``)."""
 
     def __init__(
-        self, proto: Prototype, f: int, inclusion: str, solver: str | None, solver_opts: dict
+        self,
+        proto: Prototype,
+        f: int,
+        inclusion: str,
+        solver: str | None,
+        solver_opts: dict,
+        fallback_solver: str | None = None,
     ) -> None:
         self.p = proto
         self.f = f
         self.inclusion = inclusion
         self.solver = solver
         self.solver_opts = solver_opts
+        self.fallback_solver = fallback_solver
+        # the primary's options are its own; the fallback only shares the time limit
+        self.fallback_opts = {k: v for k, v in solver_opts.items() if k == "time_limit"}
         self.zsel = proto.zones.of_finger(f)
         self.nz = len(self.zsel)
         self.block = ZoneBlock.of(proto.zones, self.zsel)
@@ -168,13 +177,27 @@ class _FingerGrower:
         return np.stack([self.simple[int(s)] for s in P])
 
     def _solve(self, problem: Any) -> bool:
-        from .backends import solve
+        """Filled iff the solver finds the LP/SOCP feasible; faults never read as infeasible.
 
+        A backend that raises comes back as an ``error`` status (``try_solve``). Without an
+        answer (neither optimal nor infeasible) the problem is retried on the fallback backend
+        when one is named; if that gives no answer either, it counts in ``stats.unsolved`` and
+        as not filled, which can only make the region smaller.
+        """
+        from .backends import try_solve
+
+        by = self.stats.by_status
         t = time.perf_counter()
-        sol = solve(problem, backend=self.solver, **self.solver_opts)
-        self.stats.solve_s += time.perf_counter() - t
+        sol = try_solve(problem, backend=self.solver, **self.solver_opts)
         self.stats.solved += 1
-        self.stats.by_status[sol.status] = self.stats.by_status.get(sol.status, 0) + 1
+        by[sol.status.value] = by.get(sol.status.value, 0) + 1
+        if sol.status not in ("optimal", "infeasible") and self.fallback_solver is not None:
+            self.stats.fallback += 1
+            sol = try_solve(problem, backend=self.fallback_solver, **self.fallback_opts)
+            self.stats.solved += 1
+            key = f"fallback:{sol.status.value}"
+            by[key] = by.get(key, 0) + 1
+        self.stats.solve_s += time.perf_counter() - t
         if sol.status == "optimal":
             self.stats.feasible += 1
             return True
@@ -356,8 +379,13 @@ def grow_regions(
     solver_opts: dict[str, Any] | None = None,
     parallel: bool | None = None,
     progress: ProgressFn | None = None,
+    fallback_solver: str | None = None,
 ) -> tuple[list[np.ndarray], list[int], list[InclusionStats], float]:
-    """Algorithm 1 for every finger. Returns regions, points tested, stats and seconds."""
+    """Algorithm 1 for every finger. Returns regions, points tested, stats and seconds.
+
+    ``fallback_solver`` names a backend that retries any LP/SOCP the primary ``solver`` gave
+    no answer for (see :func:`compute_regions`); it is checked before any work, like ``solver``.
+    """
     if inclusion not in INCLUSION_TESTS:
         raise InputError(
             f"unknown inclusion test {inclusion!r}; use one of {list(INCLUSION_TESTS)}"
@@ -373,9 +401,18 @@ def grow_regions(
         need = "socp" if inclusion == "coulomb" else "lp"
         if need not in kinds(solver):
             raise InputError(f"solver {solver!r} cannot solve {need.upper()}s")
+        if fallback_solver is not None:
+            get_backend(fallback_solver)
+            if need not in kinds(fallback_solver):
+                raise InputError(
+                    f"fallback solver {fallback_solver!r} cannot solve {need.upper()}s"
+                )
+    else:
+        fallback_solver = None  # the simple test solves nothing
     F = len(proto.centers)
     growers = [
-        _FingerGrower(proto, f, inclusion, solver, dict(solver_opts or {})) for f in range(F)
+        _FingerGrower(proto, f, inclusion, solver, dict(solver_opts or {}), fallback_solver)
+        for f in range(F)
     ]
     if parallel is None:
         parallel = (os.cpu_count() or 1) > 1 and F > 1
@@ -406,6 +443,7 @@ def compute_regions(
     parallel: bool | None = None,
     progress: ProgressFn | None = None,
     object_name: str | None = None,
+    fallback_solver: str | None = None,
 ) -> Regions:
     """Independent contact regions of a prototype grasp, end to end.
 
@@ -425,8 +463,17 @@ def compute_regions(
         See :mod:`icr_opt.inclusion`.
     solver : str
         Backend for the LP/SOCP tests (see :func:`icr_opt.backends.available`).
+    solver_opts : dict
+        Passed unchanged to ``solver``; ``time_limit`` (seconds) caps every single solve, and a
+        solve past it is reported as ``"time_limit"`` (:func:`icr_opt.backends.solve`).
     parallel : bool
         Grow fingers in threads (default: when there is more than one CPU).
+    fallback_solver : str, optional
+        Backend that retries, with only ``time_limit`` from ``solver_opts``, every problem the
+        primary ``solver`` gave no answer for (an error, a raised exception, an iteration or time
+        limit, an inaccurate status). ``stats[f].fallback`` counts the retries. A problem with no
+        answer from either counts in ``stats[f].unsolved`` and as not filled, never as
+        infeasible.
     """
     if alpha is None and tws_radius is None and task is None:
         alpha = 0.5
@@ -437,7 +484,7 @@ def compute_regions(
     )  # fmt: skip
     regions, tested, stats, dt = grow_regions(
         proto, inclusion, solver=solver, solver_opts=solver_opts, parallel=parallel,
-        progress=progress,
+        progress=progress, fallback_solver=fallback_solver,
     )  # fmt: skip
     timings = dict(proto.timings)
     timings["regions_s"] = dt
@@ -456,6 +503,8 @@ def compute_regions(
         "inclusion": inclusion,
         "solver": used_solver,
     }
+    if fallback_solver is not None and inclusion != "simple":
+        params["fallback_solver"] = fallback_solver
     return Regions(
         proto, regions, inclusion, used_solver, params, tested, stats, timings,
         object_name or surface.name,
