@@ -59,6 +59,7 @@ _LAZY = {
     "verify_family": "family",
     "grasp_quality": "api",
     "load_object": "datasets",
+    "compute_many": "batch",
 }
 
 __all__ = [
