@@ -16,6 +16,7 @@ __all__ = [
     "BackendError",
     "TaskNotContained",
     "NotForceClosure",
+    "HullTooLarge",
 ]
 
 
@@ -49,3 +50,10 @@ class NotForceClosure(ICRError):
 
 class TaskNotContained(ICRError):
     """The task wrench space is not contained in the prototype's grasp wrench space."""
+
+
+class HullTooLarge(ICRError):
+    """The estimated size of a grasp wrench space hull exceeds the ``max_facets`` limit.
+
+    Raised before qhull starts (see :mod:`icr_opt.guard`).
+    """

@@ -87,6 +87,7 @@ def build_prototype(
     soft_mu: float | None = None,
     patch_metric: str | None = None,
     center_wrench: bool | None = None,
+    max_facets: int | None = None,
 ) -> Prototype:
     """Preliminary steps of Sec. IV-A: patches (eq. 7), grasp (eq. 8), GWS (eq. 6), TWS, zones.
 
@@ -124,6 +125,10 @@ def build_prototype(
             else ("the origin is not strictly inside its GWS")
         )
         raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
+    if patch_radius != 0:  # say what the hull costs, refuse one over max_facets (guard.py)
+        from .guard import check_hull_size
+
+        check_hull_size(len(grasp) * model.n_wrenches, max_facets)
     gws = gws_I if patch_radius == 0 else compute_wrench_space(*wrench_matrix(W, grasp))
     t2 = time.perf_counter()
     if task is None:
@@ -443,6 +448,7 @@ def compute_regions(
     parallel: bool | None = None,
     progress: ProgressFn | None = None,
     object_name: str | None = None,
+    max_facets: int | None = None,
     fallback_solver: str | None = None,
 ) -> Regions:
     """Independent contact regions of a prototype grasp, end to end.
@@ -481,6 +487,7 @@ def compute_regions(
     proto = build_prototype(
         surface, centers, mu=mu, cone_edges=cone_edges, patch_radius=patch_radius,
         alpha=alpha, tws_radius=tws_radius, task=task, soft_mu=soft_mu,
+        max_facets=max_facets,
     )  # fmt: skip
     regions, tested, stats, dt = grow_regions(
         proto, inclusion, solver=solver, solver_opts=solver_opts, parallel=parallel,

@@ -20,32 +20,206 @@ from .conventions import Conventions
 from .exceptions import InputError, MeshError
 from .tolerances import tol
 
-__all__ = ["Surface", "load_mesh", "edge_graph", "UndefinedNormalsWarning"]
+__all__ = [
+    "Surface",
+    "load_mesh",
+    "check_mesh",
+    "inspect_mesh",
+    "repair_normals",
+    "edge_graph",
+    "MeshWarning",
+    "UndefinedNormalsWarning",
+    "WindingWarning",
+]
 
 
-class UndefinedNormalsWarning(UserWarning):
+class MeshWarning(UserWarning):
+    """The mesh is usable but degenerate somewhere (zero-area faces, duplicates, ...)."""
+
+
+class UndefinedNormalsWarning(MeshWarning):
     """Some vertices have no defined normal and are excluded as contacts."""
 
 
-def load_mesh(path: str | os.PathLike[str]) -> Any:
-    """Load any trimesh-readable file in file vertex order; raise :class:`MeshError` if it fails."""
+class WindingWarning(MeshWarning):
+    """Face winding is inconsistent or inverted, so face-derived normals point the wrong way."""
+
+
+def load_mesh(path: str | os.PathLike[str], *, fix_normals: bool = False) -> Any:
+    """Load any trimesh-readable file in file vertex order; raise :class:`MeshError` if it fails.
+
+    ``fix_normals=True`` repairs the face winding with trimesh (see :func:`repair_normals`);
+    vertex order is kept either way.
+    """
     import trimesh
 
+    if not isinstance(path, (str, os.PathLike)):
+        raise MeshError(f"a mesh path must be a string or path, not {type(path).__name__}")
     path = os.fspath(path)
+    if not isinstance(path, str):
+        path = os.fsdecode(path)
     if not os.path.isfile(path):
         raise MeshError(f"mesh file not found: {path}")
     try:
         mesh = trimesh.load(path, process=False, force="mesh")
     except Exception as exc:  # trimesh raises many types for unparsable files
-        raise MeshError(f"could not read mesh {path}: {exc}") from exc
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        if isinstance(exc, IndexError):
+            msg = f"a face refers to a vertex that does not exist ({msg})"
+        raise MeshError(f"could not read mesh {path}: {msg}") from exc
     if not isinstance(mesh, trimesh.Trimesh):
         raise MeshError(f"{path} holds no triangle mesh")
+    check_mesh(mesh, path)
     if path.lower().endswith(".stl"):
         mesh.merge_vertices()
     normals = _file_vertex_normals(path, mesh)
     if normals is not None:
         mesh.metadata[FILE_NORMALS_KEY] = normals
+    if fix_normals:
+        repair_normals(mesh)
     return mesh
+
+
+def check_mesh(mesh: Any, name: str = "mesh") -> None:
+    """Raise :class:`MeshError` unless ``mesh`` is a triangle mesh icr_opt can work on.
+
+    Refused: not a ``trimesh.Trimesh``, no vertices or faces (an empty, truncated or unreadable
+    file), non-finite coordinates, faces that point at missing vertices, and a single triangle
+    or fewer than 4 vertices (no object surface to grasp).
+    """
+    import trimesh
+
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise MeshError(f"expected a trimesh.Trimesh, got {type(mesh).__name__}")
+    V = np.asarray(mesh.vertices)
+    F = np.asarray(mesh.faces)
+    if len(V) == 0 or len(F) == 0:
+        raise MeshError(
+            f"{name}: the mesh is empty ({len(V)} vertices, {len(F)} faces): an empty, "
+            "truncated or unreadable file?"
+        )
+    if V.ndim != 2 or V.shape[1] != 3 or F.ndim != 2 or F.shape[1] != 3:
+        raise MeshError(f"{name}: expected (n, 3) vertices and (m, 3) triangles")
+    if not np.issubdtype(V.dtype, np.number) or not np.all(np.isfinite(V)):
+        raise MeshError(f"{name}: the mesh has non-finite vertex coordinates")
+    if not np.issubdtype(F.dtype, np.integer) or F.min() < 0 or F.max() >= len(V):
+        raise MeshError(f"{name}: a face refers to a vertex that does not exist")
+    if len(F) < 2 or len(V) < 4:
+        raise MeshError(
+            f"{name}: {len(F)} face(s) on {len(V)} vertices is no object surface to grasp "
+            "(a single triangle?)"
+        )
+
+
+def repair_normals(mesh: Any) -> Any:
+    """Make the face winding consistent and outward, in place (``trimesh.repair.fix_normals``).
+
+    Only the order of the corners of some faces changes: vertex indices (the contact indices)
+    stay as they are.
+    """
+    import trimesh
+
+    trimesh.repair.fix_normals(mesh, multibody=True)
+    return mesh
+
+
+def inspect_mesh(vertices: np.ndarray, faces: np.ndarray, graph: sp.csr_matrix) -> dict[str, int]:
+    """Counts of what is degenerate in a mesh, all cheap (numpy and one graph search).
+
+    Returns
+    -------
+    dict with ``zero_area_faces``, ``duplicate_vertices`` (vertices that coincide with an earlier
+    one), ``unreferenced_vertices``, ``non_manifold_edges`` (shared by more than two faces),
+    ``boundary_edges``, ``components`` (connected by mesh edges, faces only),
+    ``inconsistent_edges`` (a manifold edge both faces traverse in the same direction) and
+    ``inverted_components`` (closed, consistently wound, negative volume: wound inward).
+    """
+    from scipy.sparse import csgraph
+
+    V, F = vertices, faces
+    tri = V[F]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    extent = float(np.ptp(V, axis=0).max()) or 1.0
+    zero_area = ~(area2 > 1e-14 * extent**2)  # also catches NaN
+    _, first = np.unique(V, axis=0, return_index=True)
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+
+    d = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    face_of = np.tile(np.arange(len(F)), 3)
+    keep = d[:, 0] != d[:, 1]
+    d, face_of = d[keep], face_of[keep]
+    key = np.sort(d, axis=1)
+    _, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    forward = np.bincount(inv, weights=(d[:, 0] < d[:, 1]), minlength=len(count))
+    inconsistent = (count == 2) & ((forward == 0) | (forward == 2))
+
+    n_comp, label = csgraph.connected_components(graph, directed=False)
+    n_isolated = int((~used).sum())
+    inverted = 0
+    if count.size and np.all(count == 2) and not inconsistent.any():
+        comp_of_face = label[F[:, 0]]
+        vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0
+        per = np.bincount(comp_of_face, weights=vol, minlength=n_comp)
+        inverted = int((per < 0).sum())
+    return {
+        "zero_area_faces": int(zero_area.sum()),
+        "duplicate_vertices": int(len(V) - len(first)),
+        "unreferenced_vertices": n_isolated,
+        "non_manifold_edges": int((count > 2).sum()),
+        "boundary_edges": int((count == 1).sum()),
+        "components": int(n_comp - n_isolated),
+        "inconsistent_edges": int(inconsistent.sum()),
+        "inverted_components": inverted,
+    }
+
+
+def _warn_degenerate(name: str, info: dict[str, int], face_normals: bool) -> None:
+    """One warning per kind of degeneracy that changes what the user gets."""
+    hint = "pass fix_normals=True (icr-opt: --fix-normals) to repair the winding"
+    if info["zero_area_faces"]:
+        warnings.warn(
+            f"{name}: {info['zero_area_faces']} faces have zero area and give no normal "
+            "(excluded from the vertex normals)",
+            MeshWarning,
+            stacklevel=3,
+        )
+    if info["duplicate_vertices"]:
+        warnings.warn(
+            f"{name}: {info['duplicate_vertices']} vertices coincide with another vertex; mesh "
+            "edges do not join the copies, so patches and regions do not cross between them",
+            MeshWarning,
+            stacklevel=3,
+        )
+    if info["non_manifold_edges"]:
+        warnings.warn(
+            f"{name}: {info['non_manifold_edges']} edges are shared by more than two faces "
+            "(non-manifold)",
+            MeshWarning,
+            stacklevel=3,
+        )
+    if info["components"] > 1:
+        warnings.warn(
+            f"{name}: the mesh has {info['components']} connected components; patches and "
+            "regions stay in the component of their centre",
+            MeshWarning,
+            stacklevel=3,
+        )
+    if face_normals and info["inconsistent_edges"]:
+        warnings.warn(
+            f"{name}: inconsistent face winding ({info['inconsistent_edges']} edges joined by "
+            f"faces wound alike), so some face normals point the wrong way; {hint}",
+            WindingWarning,
+            stacklevel=3,
+        )
+    if face_normals and info["inverted_components"]:
+        warnings.warn(
+            f"{name}: {info['inverted_components']} closed component(s) are wound inward "
+            f"(negative volume), so their inward normals would point outward; {hint}",
+            WindingWarning,
+            stacklevel=3,
+        )
 
 
 #: ``mesh.metadata`` key under which :func:`load_mesh` keeps the normals stored in the file.
@@ -136,6 +310,8 @@ class Surface:
         Origin of the wrench frame.
     lam : float
         Torque scale ``lambda = max_s ||p_s||`` (eq. 4).
+    diagnostics : dict
+        What :func:`inspect_mesh` found degenerate, and ``undefined_normals``.
     """
 
     vertices: np.ndarray
@@ -147,6 +323,7 @@ class Surface:
     conventions: Conventions
     name: str = "mesh"
     mesh: Any = field(default=None, repr=False)
+    diagnostics: dict[str, int] = field(default_factory=dict)
 
     @classmethod
     def from_mesh(
@@ -156,25 +333,46 @@ class Surface:
         *,
         scale: float = 1.0,
         name: str = "mesh",
+        fix_normals: bool = False,
     ) -> Surface:
-        """Build a surface from a ``trimesh.Trimesh`` (vertex order is kept as it is)."""
+        """Build a surface from a ``trimesh.Trimesh`` (vertex order is kept as it is).
+
+        Degenerate parts are answered, not refused: vertices without a defined normal are
+        excluded as contacts, and zero-area faces, duplicate vertices, non-manifold edges,
+        several components and inconsistent or inverted winding are reported as
+        :class:`MeshWarning` (counts in :attr:`diagnostics`). ``fix_normals=True`` repairs the
+        winding of a copy of ``mesh`` with trimesh first.
+
+        Raises
+        ------
+        MeshError
+            See :func:`check_mesh`; also when every vertex lies at the wrench origin.
+        InputError
+            A bad ``scale`` or ``conventions``.
+        """
         import trimesh
 
         if isinstance(conventions, str):
             conventions = Conventions.from_profile(conventions)
-        if not isinstance(mesh, trimesh.Trimesh):
-            raise MeshError(f"expected a trimesh.Trimesh, got {type(mesh).__name__}")
+        if not isinstance(conventions, Conventions):
+            raise InputError(
+                f"conventions must be a profile name or Conventions, not {type(conventions).__name__}"
+            )
+        try:
+            scale = float(scale)
+        except (TypeError, ValueError):
+            raise InputError(f"scale must be a positive number, not {scale!r}") from None
         if not (np.isfinite(scale) and scale > 0):
             raise InputError(f"scale must be a positive number, not {scale}")
+        check_mesh(mesh, name)
+        if fix_normals:
+            mesh = repair_normals(mesh.copy())
         V = np.asarray(mesh.vertices, dtype=float)
         F = np.asarray(mesh.faces, dtype=np.int64)
-        if len(V) == 0 or len(F) == 0:
-            raise MeshError(f"{name}: the mesh is empty ({len(V)} vertices, {len(F)} faces)")
-        if not np.all(np.isfinite(V)):
-            raise MeshError(f"{name}: the mesh has non-finite vertex coordinates")
-        if F.min() < 0 or F.max() >= len(V):
-            raise MeshError(f"{name}: a face refers to a vertex that does not exist")
         V = V * float(scale)
+        graph = edge_graph(V, F)
+        info = inspect_mesh(V, F, graph)
+        _warn_degenerate(name, info, conventions.normals == "faces")
 
         if conventions.normals == "file":
             N = _stored_vertex_normals(mesh)
@@ -193,25 +391,30 @@ class Surface:
         valid = np.isfinite(length) & (length > tol.normal_length)
         N = np.where(valid[:, None], N / np.where(valid, length, 1.0)[:, None], 0.0)
         n_bad = int((~valid).sum())
+        info["undefined_normals"] = n_bad
         if n_bad:
             warnings.warn(
                 f"{name}: {n_bad} vertices have undefined normals and are excluded as contacts",
                 UndefinedNormalsWarning,
                 stacklevel=2,
             )
+        if not valid.any():
+            raise MeshError(f"{name}: no vertex has a defined normal, so none can be a contact")
 
         if isinstance(conventions.origin, tuple):
             origin = np.asarray(conventions.origin, dtype=float)
         elif conventions.origin == "zero":
             origin = np.zeros(3)
         else:
-            origin = np.asarray(
-                mesh.center_mass if mesh.is_watertight else mesh.centroid, dtype=float
-            ) * float(scale)
+            # centre of mass needs a closed mesh with a volume; a flat one has none
+            solid = mesh.is_watertight and abs(float(mesh.volume)) > 0
+            origin = np.asarray(mesh.center_mass if solid else mesh.centroid, dtype=float) * scale
         lam = float(np.linalg.norm(V - origin, axis=1).max())
-        if not lam > 0:
+        if not (np.isfinite(lam) and lam > 0):
             raise MeshError(f"{name}: every vertex lies at the origin")
-        return cls(V, F, N, valid, origin, lam, conventions, name, mesh)
+        surf = cls(V, F, N, valid, origin, lam, conventions, name, mesh, info)
+        surf.__dict__["graph"] = graph  # the cached property, already computed
+        return surf
 
     @classmethod
     def load(
@@ -220,9 +423,13 @@ class Surface:
         conventions: Conventions | str = "paper",
         *,
         scale: float = 1.0,
+        fix_normals: bool = False,
     ) -> Surface:
         """Load a mesh file (OBJ, STL, PLY, OFF, ... anything trimesh reads)."""
-        return cls.from_mesh(load_mesh(path), conventions, scale=scale, name=os.fspath(path))
+        mesh = load_mesh(path)
+        return cls.from_mesh(
+            mesh, conventions, scale=scale, name=os.fspath(path), fix_normals=fix_normals
+        )
 
     @property
     def n_vertices(self) -> int:
@@ -245,9 +452,18 @@ class Surface:
 
     def check_indices(self, idx: Any, what: str = "centre") -> np.ndarray:
         """Validate contact indices: integers in range, with defined normals."""
-        arr = np.asarray(idx)
+        try:
+            arr = np.asarray(idx)
+        except (TypeError, ValueError):  # ragged nesting
+            arr = np.asarray(None)
         if arr.ndim != 1 or arr.size == 0:
-            raise InputError(f"{what} indices must be a non-empty list of integers")
+            raise InputError(
+                f"{what} indices must be a non-empty list of integers, not {_short(idx)}"
+            )
+        if arr.dtype == bool or not (
+            np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)
+        ):
+            raise InputError(f"{what} indices must be integers, not {_short(idx)}")
         if not np.issubdtype(arr.dtype, np.integer):
             if not np.all(np.mod(arr, 1) == 0):
                 raise InputError(f"{what} indices must be integers, not {arr.tolist()}")
@@ -262,3 +478,8 @@ class Surface:
         if undefined.size:
             raise InputError(f"{what} vertex {int(undefined[0])} has an undefined normal")
         return arr.astype(np.int64)
+
+
+def _short(x: Any, n: int = 60) -> str:
+    text = repr(x)
+    return text if len(text) <= n else text[: n - 3] + "..."

@@ -1,0 +1,123 @@
+"""Compiled inner loops of Algorithm 1 (numba, ``nogil`` so fingers run in parallel threads).
+
+Imported lazily by :mod:`icr_opt.regions`; ``import icr_opt`` never loads numba. Compiled code
+is cached on disk (``cache=True``), so only the first run on a machine pays for compilation.
+
+A zone ``u`` is ``a_j . w - rho_j >= slack`` for ``j`` in ``zidx[zptr[u] : zptr[u + 1]]``; the
+facets of each zone are stored tightest first (least room ``b_j - rho_j``), so a wrench outside
+the zone is usually rejected after a few dot products.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: Codes of a (point, zone) pair in a finger's table.
+UNKNOWN = -2  # not evaluated yet
+MISSES = -1  # not filled: the simple test fails (and the necessary test, in ``exact`` mode)
+NEEDS_LP = 0  # no primitive wrench lies in the zone; only an LP / SOCP can tell
+FILLS = 1  # some primitive wrench lies in the zone (Corollary 1)
+LP_FILLS = 2  # the LP / SOCP test found the zone filled
+
+#: ``mode`` of the kernels: the simple test; an LP test; an LP test after the necessary test.
+SIMPLE, LP, LP_NECESSARY = -1, 0, 1
+
+
+@njit(cache=True, nogil=True)
+def eval_pair(W, A, rho, zptr, zidx, s, u, slack, mode):  # type: ignore[no-untyped-def]
+    """The code of pair ``(s, u)``: FILLS, NEEDS_LP or MISSES (see the module constants)."""
+    K = W.shape[1]
+    a0 = zptr[u]
+    a1 = zptr[u + 1]
+    for l in range(K):
+        w0, w1, w2, w3, w4, w5 = W[s, l, 0], W[s, l, 1], W[s, l, 2], W[s, l, 3], W[s, l, 4], W[s, l, 5]
+        ok = True
+        for t in range(a0, a1):
+            j = zidx[t]
+            v = A[j, 0] * w0 + A[j, 1] * w1 + A[j, 2] * w2 + A[j, 3] * w3 + A[j, 4] * w4
+            v = v + A[j, 5] * w5
+            if v - rho[j] < slack:
+                ok = False
+                break
+        if ok:
+            return FILLS
+    if mode == SIMPLE:
+        return MISSES
+    if mode == LP:
+        return NEEDS_LP
+    for t in range(a0, a1):
+        j = zidx[t]
+        best = -np.inf
+        for l in range(K):
+            v = A[j, 0] * W[s, l, 0] + A[j, 1] * W[s, l, 1] + A[j, 2] * W[s, l, 2]
+            v = v + A[j, 3] * W[s, l, 3] + A[j, 4] * W[s, l, 4] + A[j, 5] * W[s, l, 5]
+            if v - rho[j] > best:
+                best = v - rho[j]
+        if best < slack:
+            return MISSES
+    return NEEDS_LP
+
+
+@njit(cache=True, nogil=True)
+def test_candidates(  # type: ignore[no-untyped-def]
+    W, A, rho, zptr, zidx, slack, mode, pptr, pidx, row_of, code, witness, order, mark,
+    stamp, uncovered, counts,
+):  # fmt: skip
+    """Corollary-1 coverage of every candidate patch, with the cache of filled zones.
+
+    Candidate ``c`` has the patch ``pidx[pptr[c] : pptr[c + 1]]`` (global point ids, rows of
+    the ``code`` table given by ``row_of``). A zone is covered when some point of the patch fills
+    it: first the zone's ``witness`` (the last point found to fill it), then points whose code is
+    known, then the unknown ones, which are evaluated and cached. Zones are tried in ``order``; a
+    zone that fails moves to the front, since it is likely to fail the next candidate too.
+
+    ``uncovered[c]`` gets every zone no point of the patch fills, except that the search stops at
+    the first one in ``SIMPLE`` mode (where one is enough). Returns
+    the next ``stamp``; ``counts`` accumulates pairs evaluated and zones covered by witnesses.
+    """
+    nc = len(pptr) - 1
+    nz = len(order)
+    collect = mode != SIMPLE
+    for c in range(nc):
+        stamp += 1
+        for t in range(pptr[c], pptr[c + 1]):
+            mark[pidx[t]] = stamp
+        q = 0
+        while q < nz:
+            u = order[q]
+            w = witness[u]
+            if w >= 0 and mark[w] == stamp:
+                counts[1] += 1
+                q += 1
+                continue
+            found = -1
+            for t in range(pptr[c], pptr[c + 1]):
+                s = pidx[t]
+                if code[row_of[s], u] >= FILLS:
+                    found = s
+                    break
+            if found < 0:
+                for t in range(pptr[c], pptr[c + 1]):
+                    s = pidx[t]
+                    r = row_of[s]
+                    if code[r, u] == UNKNOWN:
+                        k = eval_pair(W, A, rho, zptr, zidx, s, u, slack, mode)
+                        code[r, u] = k
+                        counts[0] += 1
+                        if k == FILLS:
+                            found = s
+                            break
+            if found >= 0:
+                witness[u] = found
+                q += 1
+                continue
+            uncovered[c, u] = True
+            if q > 0:  # move to front
+                for p in range(q, 0, -1):
+                    order[p] = order[p - 1]
+                order[0] = u
+            if not collect:
+                break
+            q += 1
+    return stamp
