@@ -3,16 +3,25 @@
 Every bad input ends with one line on stderr, ``icr-opt: error: ...``, and exit code 2, with no
 output file written. Heavy modules (cvxpy, the solvers, matplotlib) load only when a command
 needs them, so ``icr-opt --help`` is fast.
+
+Warnings (a degenerate mesh, a huge hull ahead) are one line each, ``icr-opt: warning: ...``,
+unless ``--quiet``. The long commands (``quality``, ``regions``, ``demo``) compute in a worker
+thread while the main thread waits, so Ctrl-C is answered at once even while qhull or a solver
+runs in C: one line ``icr-opt: interrupted``, exit code 130, and no output file (JSON is written
+by the main thread after the computation, atomically; the temporary files of an interrupted
+``demo`` are removed). Worker threads die with the process.
 """
 
 from __future__ import annotations
 
 import argparse
+import glob
 import json
 import os
 import sys
 import threading
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from .exceptions import ICRError, InputError
@@ -74,6 +83,15 @@ def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply coordinates, e.g. 1000 for metres -> millimetres")  # fmt: skip
     p.add_argument("--solver", default=None, help="LP/SOCP backend (see icr-opt backends)")
+    p.add_argument(
+        "--fix-normals", action="store_true",
+        help="repair inconsistent or inverted face winding (trimesh) before computing normals",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-facets", type=_positive_int, default=None, metavar="N",
+        help="refuse a grasp whose GWS hull is estimated to have more than N facets "
+        "(the estimate is printed for grasps of over 5000 wrenches)",
+    )  # fmt: skip
     p.add_argument(
         "--json", default=None, metavar="PATH", help="write the JSON result ('-' = stdout)"
     )
@@ -169,6 +187,8 @@ def _check_params(a: argparse.Namespace) -> None:
     tws = getattr(a, "tws_radius", None)
     if tws is not None and not (math.isfinite(tws) and tws > 0):
         raise InputError(f"--tws-radius must be > 0, got {tws}")
+    if a.max_facets is not None and a.max_facets < 1:
+        raise InputError(f"--max-facets must be >= 1, got {a.max_facets}")
     if a.solver is not None:
         from .backends import get_backend
 
@@ -180,8 +200,6 @@ def _check_params(a: argparse.Namespace) -> None:
 
 
 def _surface(a: argparse.Namespace) -> Any:
-    import warnings
-
     from .conventions import Conventions
     from .datasets import load_surface
 
@@ -192,13 +210,37 @@ def _surface(a: argparse.Namespace) -> Any:
         patch_metric=a.patch_metric,
         center_wrench=None if a.center_wrench is None else a.center_wrench == "yes",
     )
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        surf = load_surface(a.mesh, conv, scale=a.scale)
-    if not a.quiet:
-        for w in caught:
-            print(f"{PROG}: warning: {w.message}", file=sys.stderr)
-    return surf
+    return load_surface(a.mesh, conv, scale=a.scale, fix_normals=a.fix_normals)
+
+
+def _warn_whole_object(surf: Any, patch_sizes: Sequence[int], radius: float) -> None:
+    """A patch radius so large that a patch holds every contact vertex: say so."""
+    n_valid = int(surf.valid.sum())
+    if radius > 0 and patch_sizes and max(patch_sizes) >= n_valid:
+        warnings.warn(
+            f"--patch-radius {radius:g} covers the whole object: a patch holds all {n_valid} "
+            "contact vertices, so every grasp has the same GWS",
+            UserWarning,
+            stacklevel=2,
+        )
+
+
+def _check_hull_ahead(surf: Any, centers: list[int], a: argparse.Namespace) -> None:
+    """``quality``: the size estimate and --max-facets guard before the patch GWS hull."""
+    if a.patch_radius == 0:
+        return
+    import numpy as np
+
+    from .contact import ContactModel, compute_patches
+    from .guard import check_hull_size
+
+    I = surf.check_indices(centers)
+    conv = surf.conventions
+    model = ContactModel(a.mu, a.cone_edges, conv.center_wrench)
+    pt = compute_patches(surf.graph, surf.vertices, I, a.patch_radius, conv.patch_metric,
+                         surf.valid)  # fmt: skip
+    _warn_whole_object(surf, [len(pt[f]) for f in range(len(I))], a.patch_radius)
+    check_hull_size(len(np.unique(pt.matrix.indices)) * model.n_wrenches, a.max_facets)
 
 
 def _centers_for(a: argparse.Namespace, surf: Any) -> list[int]:
@@ -209,6 +251,15 @@ def _centers_for(a: argparse.Namespace, surf: Any) -> list[int]:
 
         return [int(c) for c in prototype_grasp(a.mesh.split(":", 1)[1])]
     raise InputError("--centers is required (vertex indices of the prototype grasp)")
+
+
+def _annotate(doc: dict[str, Any], a: argparse.Namespace, surf: Any) -> None:
+    """The CLI's own keys: mesh diagnostics, warnings, --fix-normals and --max-facets."""
+    doc.setdefault("parameters", {})
+    doc["parameters"]["fix_normals"] = bool(a.fix_normals)
+    doc["parameters"]["max_facets"] = a.max_facets
+    doc["mesh"] = dict(getattr(surf, "diagnostics", {}))
+    doc["warnings"] = list(_WARNINGS.messages)
 
 
 def _emit_json(path: str | None, doc: dict[str, Any]) -> None:
@@ -260,17 +311,28 @@ def _say(quiet: bool, msg: str) -> None:
 # -- commands ------------------------------------------------------------------------------
 
 
-def cmd_quality(a: argparse.Namespace) -> int:
+#: A command either finishes at once (an exit code) or computes in the worker thread and hands
+#: back what the main thread must print and write (a callable that returns the exit code).
+Finish = Callable[[], int]
+
+
+def cmd_quality(a: argparse.Namespace) -> Finish:
     from .api import grasp_quality
 
     _check_params(a)
     surf = _surface(a)
     centers = _centers_for(a, surf)
+    _check_hull_ahead(surf, centers, a)
     _say(a.quiet, "computing the grasp wrench space hull ...")
     doc = grasp_quality(
         surf, centers, mu=a.mu, cone_edges=a.cone_edges, patch_radius=a.patch_radius,
         solver=a.solver, object_name=a.mesh, scale=a.scale,
     )  # fmt: skip
+    _annotate(doc, a, surf)
+    return lambda: _print_quality(a, surf, centers, doc)
+
+
+def _print_quality(a: argparse.Namespace, surf: Any, centers: list[int], doc: dict) -> int:
     g, pr, cc = doc["gws"], doc["prototype"], doc["crosscheck"]
     out = sys.stderr if a.json == "-" else sys.stdout
     print(f"object           {a.mesh}  ({surf.n_vertices} vertices)", file=out)
@@ -290,7 +352,7 @@ def cmd_quality(a: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_regions(a: argparse.Namespace) -> int:
+def cmd_regions(a: argparse.Namespace) -> Finish:
     from .regions import build_prototype, compute_regions  # noqa: F401
 
     _check_params(a)
@@ -308,16 +370,22 @@ def cmd_regions(a: argparse.Namespace) -> int:
             surf, centers, mu=a.mu, cone_edges=a.cone_edges, patch_radius=a.patch_radius,
             alpha=None if a.tws_radius is not None else alpha, tws_radius=a.tws_radius,
             inclusion=a.inclusion, solver=a.solver, parallel=not a.no_parallel,
-            progress=progress, object_name=a.mesh,
+            progress=progress, object_name=a.mesh, max_facets=a.max_facets,
         )  # fmt: skip
     finally:
         progress.close()
+    _warn_whole_object(surf, res.patch_sizes, a.patch_radius)
     doc = res.to_json()
     doc["parameters"]["scale"] = a.scale
     if a.verify:
         _say(a.quiet, f"certifying {a.verify} sampled family members by LP ...")
         rep = res.verify_family(a.verify, seed=a.seed, solver=None)
         doc["family"] = rep.as_dict()
+    _annotate(doc, a, surf)
+    return lambda: _print_regions(a, res, doc)
+
+
+def _print_regions(a: argparse.Namespace, res: Any, doc: dict) -> int:
     out = sys.stderr if a.json == "-" else sys.stdout
     p = res.prototype
     print(f"{a.mesh}: d_I {p.gws_I.inscribed_radius:.6g}, TWS radius "
@@ -363,6 +431,75 @@ def cmd_demo(a: argparse.Namespace) -> int:
     return run_demo(a.out, quiet=a.quiet, pictures=not a.no_pictures)
 
 
+def _atomic_temporaries(folder: str) -> set[str]:
+    """The temporary files :func:`icr_opt.io.atomic_write` leaves while it writes into ``folder``."""
+    return set(glob.glob(os.path.join(glob.escape(folder), ".icr-*")))
+
+
+class _Warnings:
+    """Every warning becomes one line ``icr-opt: warning: ...`` (none with --quiet), and is kept
+    for the JSON document."""
+
+    def __init__(self) -> None:
+        self.quiet = False
+        self.messages: list[str] = []
+
+    def show(self, message: Warning | str, category: type[Warning], *args: Any, **kw: Any) -> None:
+        text = " ".join(str(message).split())
+        self.messages.append(text)
+        if not self.quiet:
+            print(f"{PROG}: warning: {text}", file=sys.stderr, flush=True)
+
+
+_WARNINGS = _Warnings()
+
+#: Commands that may run long: computed in a worker thread so that Ctrl-C is answered at once.
+LONG = {"quality", "regions", "demo"}
+
+
+def _run(a: argparse.Namespace) -> int:
+    """Run a command; the long ones in a daemon worker thread, the main thread waiting."""
+    fn = COMMANDS[a.command]
+    if a.command not in LONG:
+        rc = fn(a)
+        return rc() if callable(rc) else int(rc)
+    box: dict[str, Any] = {}
+
+    def work() -> None:
+        try:
+            box["rc"] = fn(a)
+        except BaseException as exc:  # handed to the main thread
+            box["exc"] = exc
+
+    folder = os.path.abspath(a.out) if a.command == "demo" else None
+    before = _atomic_temporaries(folder) if folder else set()
+    worker = threading.Thread(target=work, name=f"icr-opt-{a.command}", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.1)
+    except KeyboardInterrupt:
+        if folder:  # an interrupted demo may be inside an atomic write
+            for tmp in _atomic_temporaries(folder) - before:
+                try:
+                    os.unlink(tmp)
+                except OSError:
+                    pass
+        raise _Abandoned(worker) from None
+    if "exc" in box:
+        raise box["exc"]
+    rc = box["rc"]
+    return rc() if callable(rc) else int(rc)  # output: here, on the main thread
+
+
+class _Abandoned(KeyboardInterrupt):
+    """Ctrl-C while a worker thread still computes: the process must end without joining it."""
+
+    def __init__(self, worker: threading.Thread) -> None:
+        super().__init__()
+        self.worker = worker
+
+
 def cmd_render(a: argparse.Namespace) -> int:
     from .demo import render_saved
 
@@ -372,7 +509,7 @@ def cmd_render(a: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {
+COMMANDS: dict[str, Callable[[argparse.Namespace], Any]] = {
     "quality": cmd_quality,
     "regions": cmd_regions,
     "backends": cmd_backends,
@@ -384,23 +521,38 @@ COMMANDS = {
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    _WARNINGS.messages.clear()
+    _WARNINGS.quiet = False
     try:
-        a = parser.parse_args(argv)
-        if a.version:
-            from . import __version__
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            warnings.filterwarnings("ignore", category=DeprecationWarning)
+            warnings.filterwarnings("ignore", category=PendingDeprecationWarning)
+            warnings.showwarning = _WARNINGS.show
+            a = parser.parse_args(argv)
+            _WARNINGS.quiet = bool(getattr(a, "quiet", False))
+            if a.version:
+                from . import __version__
 
-            print(__version__)
-            return 0
-        if not a.command:
-            parser.print_help()
-            return 0
-        return COMMANDS[a.command](a)
+                print(__version__)
+                return 0
+            if not a.command:
+                parser.print_help()
+                return 0
+            return _run(a)
     except ICRError as exc:
         msg = " ".join(str(exc).split())
         print(f"{PROG}: error: {msg}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
+        if isinstance(exc, _Abandoned) and exc.worker.is_alive():
+            # the worker (and any thread pool under it) cannot be stopped from here, and the
+            # interpreter would wait for it at exit: end the process now; nothing was written
+            try:
+                sys.stdout.flush()
+            finally:
+                os._exit(130)
         return 130
     except Exception as exc:  # a bug, not bad input: still one line unless debugging
         if os.environ.get("ICR_OPT_DEBUG"):
