@@ -84,8 +84,8 @@ def check_mesh(mesh: Any, name: str = "mesh") -> None:
     """Raise :class:`MeshError` unless ``mesh`` is a triangle mesh icr_opt can work on.
 
     Refused: not a ``trimesh.Trimesh``, no vertices or faces (an empty, truncated or unreadable
-    file), non-finite coordinates, faces that point at missing vertices, and a single triangle
-    or fewer than 4 vertices (no object surface to grasp).
+    file), non-finite coordinates, faces that point at missing vertices, a single triangle or
+    fewer than 4 vertices, and faces that all have zero area (no object surface to grasp).
     """
     import trimesh
 
@@ -109,6 +109,9 @@ def check_mesh(mesh: Any, name: str = "mesh") -> None:
             f"{name}: {len(F)} face(s) on {len(V)} vertices is no object surface to grasp "
             "(a single triangle?)"
         )
+    tri = V[F]
+    if not np.any(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])):
+        raise MeshError(f"{name}: every face has zero area: there is no surface")
 
 
 def repair_normals(mesh: Any) -> Any:
