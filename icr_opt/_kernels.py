@@ -3,9 +3,10 @@
 Imported lazily by :mod:`icr_opt.regions`; ``import icr_opt`` never loads numba. Compiled code
 is cached on disk (``cache=True``), so only the first run on a machine pays for compilation.
 
-A zone ``u`` is ``a_j . w - rho_j >= slack`` for ``j`` in ``zidx[zptr[u] : zptr[u + 1]]``; the
-facets of each zone are stored tightest first (least room ``b_j - rho_j``), so a wrench outside
-the zone is usually rejected after a few dot products.
+A finger's zones are stored contiguously: zone ``u`` is ``ZA[t] . w - Zr[t] >= slack`` for ``t``
+in ``zptr[u] : zptr[u + 1]`` (one row per facet of the zone, copied from the GWS so that a zone is
+read sequentially). Each zone's rows are tightest first (least room ``b_j - rho_j``), so a wrench
+outside the zone is usually rejected after a few dot products.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 from numba import njit
 
 #: Codes of a (point, zone) pair in a finger's table.
+LP_MISSES = -3  # the LP / SOCP test found the zone not filled (or gave no answer)
 UNKNOWN = -2  # not evaluated yet
 MISSES = -1  # not filled: the simple test fails (and the necessary test, in ``exact`` mode)
 NEEDS_LP = 0  # no primitive wrench lies in the zone; only an LP / SOCP can tell
@@ -25,19 +27,25 @@ SIMPLE, LP, LP_NECESSARY = -1, 0, 1
 
 
 @njit(cache=True, nogil=True)
-def eval_pair(W, A, rho, zptr, zidx, s, u, slack, mode):  # type: ignore[no-untyped-def]
+def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode):  # type: ignore[no-untyped-def]
     """The code of pair ``(s, u)``: FILLS, NEEDS_LP or MISSES (see the module constants)."""
     K = W.shape[1]
     a0 = zptr[u]
     a1 = zptr[u + 1]
     for l in range(K):
-        w0, w1, w2, w3, w4, w5 = W[s, l, 0], W[s, l, 1], W[s, l, 2], W[s, l, 3], W[s, l, 4], W[s, l, 5]
+        w0, w1, w2, w3, w4, w5 = (
+            W[s, l, 0],
+            W[s, l, 1],
+            W[s, l, 2],
+            W[s, l, 3],
+            W[s, l, 4],
+            W[s, l, 5],
+        )
         ok = True
         for t in range(a0, a1):
-            j = zidx[t]
-            v = A[j, 0] * w0 + A[j, 1] * w1 + A[j, 2] * w2 + A[j, 3] * w3 + A[j, 4] * w4
-            v = v + A[j, 5] * w5
-            if v - rho[j] < slack:
+            v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3 + ZA[t, 4] * w4
+            v = v + ZA[t, 5] * w5
+            if v - Zr[t] < slack:
                 ok = False
                 break
         if ok:
@@ -47,13 +55,12 @@ def eval_pair(W, A, rho, zptr, zidx, s, u, slack, mode):  # type: ignore[no-unty
     if mode == LP:
         return NEEDS_LP
     for t in range(a0, a1):
-        j = zidx[t]
         best = -np.inf
         for l in range(K):
-            v = A[j, 0] * W[s, l, 0] + A[j, 1] * W[s, l, 1] + A[j, 2] * W[s, l, 2]
-            v = v + A[j, 3] * W[s, l, 3] + A[j, 4] * W[s, l, 4] + A[j, 5] * W[s, l, 5]
-            if v - rho[j] > best:
-                best = v - rho[j]
+            v = ZA[t, 0] * W[s, l, 0] + ZA[t, 1] * W[s, l, 1] + ZA[t, 2] * W[s, l, 2]
+            v = v + ZA[t, 3] * W[s, l, 3] + ZA[t, 4] * W[s, l, 4] + ZA[t, 5] * W[s, l, 5]
+            if v - Zr[t] > best:
+                best = v - Zr[t]
         if best < slack:
             return MISSES
     return NEEDS_LP
@@ -61,7 +68,7 @@ def eval_pair(W, A, rho, zptr, zidx, s, u, slack, mode):  # type: ignore[no-unty
 
 @njit(cache=True, nogil=True)
 def test_candidates(  # type: ignore[no-untyped-def]
-    W, A, rho, zptr, zidx, slack, mode, pptr, pidx, row_of, code, witness, order, mark,
+    W, ZA, Zr, zptr, slack, mode, pptr, pidx, row_of, code, witness, order, mark,
     stamp, uncovered, counts,
 ):  # fmt: skip
     """Corollary-1 coverage of every candidate patch, with the cache of filled zones.
@@ -102,7 +109,7 @@ def test_candidates(  # type: ignore[no-untyped-def]
                     s = pidx[t]
                     r = row_of[s]
                     if code[r, u] == UNKNOWN:
-                        k = eval_pair(W, A, rho, zptr, zidx, s, u, slack, mode)
+                        k = eval_pair(W, ZA, Zr, zptr, s, u, slack, mode)
                         code[r, u] = k
                         counts[0] += 1
                         if k == FILLS:
@@ -121,3 +128,42 @@ def test_candidates(  # type: ignore[no-untyped-def]
                 break
             q += 1
     return stamp
+
+
+@njit(cache=True, nogil=True)
+def euclidean_patches(indptr, indices, V, seeds, r):  # type: ignore[no-untyped-def]
+    """``P(s, r)`` for the Euclidean metric: the vertices within distance ``r`` of ``s`` that are
+    reached from ``s`` through such vertices. Returns a CSR ``(ptr, idx)``, each row ascending."""
+    S = len(indptr) - 1
+    n = len(seeds)
+    mark = np.full(S, -1, dtype=np.int64)
+    queue = np.empty(S, dtype=np.int64)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    idx = np.empty(max(16, 8 * n), dtype=np.int64)
+    for i in range(n):
+        s = seeds[i]
+        cx, cy, cz = V[s, 0], V[s, 1], V[s, 2]
+        head = 0
+        tail = 1
+        queue[0] = s
+        mark[s] = i
+        while head < tail:
+            a = queue[head]
+            head += 1
+            for t in range(indptr[a], indptr[a + 1]):
+                z = indices[t]
+                if mark[z] == i:
+                    continue
+                dx, dy, dz = V[z, 0] - cx, V[z, 1] - cy, V[z, 2] - cz
+                if np.sqrt(dx * dx + dy * dy + dz * dz) <= r:
+                    mark[z] = i
+                    queue[tail] = z
+                    tail += 1
+        start = ptr[i]
+        if start + tail > len(idx):
+            grown = np.empty(max(2 * len(idx), start + tail), dtype=np.int64)
+            grown[:start] = idx[:start]
+            idx = grown
+        idx[start : start + tail] = np.sort(queue[:tail])
+        ptr[i + 1] = start + tail
+    return ptr, idx[: ptr[n]]

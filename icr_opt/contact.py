@@ -251,7 +251,13 @@ def compute_patches(
             for d in np.atleast_2d(dist):
                 rows.append(np.flatnonzero(d <= limit))
     else:
-        rows = [_euclidean_patch(graph, vertices, int(s), r) for s in seeds]
+        from ._kernels import euclidean_patches
+
+        ptr, idx = euclidean_patches(
+            graph.indptr.astype(np.int64), graph.indices.astype(np.int64),
+            np.ascontiguousarray(vertices, dtype=np.float64), seeds, float(r),
+        )  # fmt: skip
+        rows = np.split(idx, ptr[1:-1])
     if valid is not None:
         rows = [row[valid[row] | (row == s)] for row, s in zip(rows, seeds, strict=True)]
     indptr = np.concatenate([[0], np.cumsum([len(x) for x in rows])]).astype(np.int64)

@@ -104,6 +104,31 @@ class WrenchSpace:
         return t.min(axis=0)
 
 
+def _coplanar_groups(eq: np.ndarray, merge_tol: float) -> np.ndarray:
+    """Group id of every facet equation; equations equal after rounding to ``merge_tol`` share one.
+
+    Rows are hashed to one integer each (a 1-D sort instead of a row-wise one); a hash collision
+    is detected by comparing the rounded rows and then the exact row-wise grouping is used.
+    """
+    if len(eq) == 0 or merge_tol <= 0:
+        return np.arange(len(eq))
+    key = np.round(eq / merge_tol).astype(np.int64)
+    mix = np.random.default_rng(0x1C4).integers(1, 2**62, size=key.shape[1], dtype=np.int64) | 1
+    with np.errstate(over="ignore"):
+        h = (key * mix).sum(axis=1)
+    _, first, inverse = np.unique(h, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    if len(first) < len(eq) and not np.array_equal(key[first][inverse], key):
+        _, inverse = np.unique(key, axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+    # number groups in order of first appearance, so unmerged facets keep qhull's order
+    _, first, inverse = np.unique(inverse, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return rank[inverse.ravel()]
+
+
 def compute_wrench_space(
     W: np.ndarray,
     point_of: np.ndarray | None = None,
@@ -133,19 +158,36 @@ def compute_wrench_space(
         # qhull's own precision test can still call a nearly flat set flat
         return flat()
     eq = hull.equations
-    nrm = np.linalg.norm(eq[:, :6], axis=1)
-    eq = eq / nrm[:, None]
-    key = np.round(eq / merge_tol).astype(np.int64) if merge_tol > 0 else eq
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
-    A = eq[first, :6]
-    b = -eq[first, 6]
+    eq = eq / np.linalg.norm(eq[:, :6], axis=1)[:, None]
     simp = hull.simplices
-    verts = np.unique(simp)
-    local = np.searchsorted(verts, simp)
-    rows = local.ravel()
-    cols = np.repeat(inverse, simp.shape[1])
-    inc = sp.csr_matrix((np.ones(len(rows), dtype=bool), (rows, cols)), shape=(len(verts), len(A)))
-    inc.sum_duplicates()
-    inc.data[:] = True
+    nf, d = simp.shape
+    inverse = _coplanar_groups(eq, merge_tol)
+    n_groups = int(inverse.max()) + 1 if nf else 0
+    if n_groups == nf:  # nothing to merge (the usual case): facet j is simplex j
+        A, b = eq[:, :6], -eq[:, 6]
+    else:  # each merged facet keeps the equation of its first simplex
+        first = np.full(n_groups, nf, dtype=np.int64)
+        np.minimum.at(first, inverse, np.arange(nf))
+        A, b = eq[first, :6], -eq[first, 6]
+    present = np.zeros(m, dtype=bool)
+    present[simp.ravel()] = True
+    verts = np.flatnonzero(present)
+    loc = np.full(m, -1, dtype=np.int64)
+    loc[verts] = np.arange(len(verts))
+    local = loc[simp].ravel()
+    if n_groups == nf:
+        # the facet -> vertex incidence is already CSR; transpose it to vertex -> facet
+        F = sp.csr_matrix(
+            (np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d)),
+            shape=(nf, len(verts)),
+        )
+        inc = F.T.tocsr()
+    else:
+        inc = sp.csr_matrix(
+            (np.ones(nf * d, dtype=bool), (local, np.repeat(inverse, d))),
+            shape=(len(verts), n_groups),
+        )
+        inc.sum_duplicates()
+        inc.data[:] = True
+    inc.sort_indices()
     return WrenchSpace(W, point_of, edge_of, A, b, verts, inc, int(len(simp)), rank)

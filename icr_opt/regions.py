@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import os
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from .contact import ContactModel, compute_patches, primitive_wrenches, wrench_matrix
 from .exceptions import InputError, NotForceClosure
@@ -24,12 +24,9 @@ from .hull import WrenchSpace, compute_wrench_space
 from .inclusion import (
     INCLUSION_TESTS,
     InclusionStats,
-    ZoneBlock,
     build_coulomb_socp,
     build_inclusion_lp,
     coulomb_support,
-    necessary_fill,
-    simple_fill,
     wrench_map,
 )
 from .surface import Surface
@@ -146,7 +143,15 @@ def build_prototype(
 
 
 class _FingerGrower:
-    """Breadth-first growth of one region, with the per-point cache of filled zones (``Pi``)."""
+    """Breadth-first growth of one region, with the cache of filled zones per point (``Pi``).
+
+    The growth is level-synchronous: every vertex of the BFS frontier is tested in one batch (the
+    region is the same as with a FIFO queue, because the test of a vertex does not depend on the
+    order). The cache is an int8 table ``code[point, zone]`` (codes in :mod:`icr_opt._kernels`),
+    filled lazily by the compiled kernel: a pair is evaluated only when a candidate patch has no
+    point already known to fill that zone, so most of the table is never computed. LPs and SOCPs
+    run here, in Python, only for zones that no point of a patch fills by Corollary 1.
+    """
 
     def __init__(
         self,
@@ -167,19 +172,45 @@ class _FingerGrower:
         self.fallback_opts = {k: v for k, v in solver_opts.items() if k == "time_limit"}
         self.zsel = proto.zones.of_finger(f)
         self.nz = len(self.zsel)
-        self.block = ZoneBlock.of(proto.zones, self.zsel)
-        self.simple: dict[int, np.ndarray] = {}
-        self.state: dict[int, np.ndarray] = {}  # per point: 0 unknown, 1 filled, -1 not
+        zones, gws = proto.zones, proto.gws
+        sub = zones.facets[self.zsel]
+        # every zone's facets, tightest first (least room b_j - rho_j), copied contiguously
+        nf = len(zones.rho)
+        by_room = np.argsort(gws.b - zones.rho, kind="stable")
+        rank = np.empty(nf, dtype=np.int64)
+        rank[by_room] = np.arange(nf)
+        zone_of = np.repeat(np.arange(self.nz, dtype=np.int64), np.diff(sub.indptr))
+        facet = by_room[np.sort(zone_of * nf + rank[sub.indices]) % nf]
+        self.zptr = sub.indptr.astype(np.int64)
+        self.ZA = np.ascontiguousarray(zones.A[facet], dtype=np.float64)
+        self.Zr = np.ascontiguousarray(zones.rho[facet], dtype=np.float64)
+        self.W = np.ascontiguousarray(proto.W, dtype=np.float64)
+        S = len(proto.surface.vertices)
+        self.row_of = np.full(S, -1, dtype=np.int64)
+        self.n_rows = 0
+        self.code = np.zeros((0, self.nz), dtype=np.int8)  # the cache Pi: see _kernels
+        self.witness = np.full(self.nz, -1, dtype=np.int64)
+        self.order = np.arange(self.nz, dtype=np.int64)
+        self.mark = np.zeros(S, dtype=np.int64)
+        self.stamp = 0
+        self.counts = np.zeros(2, dtype=np.int64)
         self.stats = InclusionStats()
 
-    # -- per-point filling -------------------------------------------------------------------
-    def _simple_rows(self, P: np.ndarray) -> np.ndarray:
-        need = [int(s) for s in P if int(s) not in self.simple]
-        if need:
-            rows = simple_fill(self.p.W[need], self.block, slack=tol.zone_slack)
-            for s, row in zip(need, rows, strict=True):
-                self.simple[s] = row
-        return np.stack([self.simple[int(s)] for s in P])
+    # -- the (point, zone) tables --------------------------------------------------------------
+    def _rows(self, pts: np.ndarray) -> np.ndarray:
+        """Table rows of points ``pts``, allocating rows for points not seen before."""
+        from ._kernels import UNKNOWN
+
+        new = pts[self.row_of[pts] < 0]
+        if len(new):
+            need = self.n_rows + len(new)
+            if need > len(self.code):
+                grown = np.full((max(need, 2 * len(self.code), 64), self.nz), UNKNOWN, np.int8)
+                grown[: len(self.code)] = self.code
+                self.code = grown
+            self.row_of[new] = np.arange(self.n_rows, need)
+            self.n_rows = need
+        return self.row_of[pts]
 
     def _solve(self, problem: Any) -> bool:
         """Filled iff the solver finds the LP/SOCP feasible; faults never read as infeasible.
@@ -210,41 +241,35 @@ class _FingerGrower:
             self.stats.unsolved += 1  # not an answer: count it as not filled (conservative)
         return False
 
-    def _point_fills(self, s: int, i: int) -> bool:
-        """Exact (LP) or Coulomb (SOCP) test of point ``s`` against finger zone ``i``."""
-        st = self.state.setdefault(s, np.zeros(self.nz, dtype=np.int8))
-        if st[i] == 0:
-            z = int(self.zsel[i])
-            Az, rz = self.p.zones.constraints(z)
+    def _lp_fills(self, s: int, row: int, u: int) -> bool:
+        """Exact (LP) or Coulomb (SOCP) test of point ``s`` against finger zone ``u``."""
+        from ._kernels import LP_FILLS, LP_MISSES, NEEDS_LP
+
+        if self.code[row, u] == NEEDS_LP:
+            Az, rz = self.p.zones.constraints(int(self.zsel[u]))
+            filled = False
             if self.inclusion == "coulomb":
                 surf = self.p.surface
-                G = wrench_map(surf.points[s], surf.lam)
-                c = Az @ G
+                c = Az @ wrench_map(surf.points[s], surf.lam)
                 sup = coulomb_support(
                     c, surf.normals[s], self.p.model.mu, self.p.model.center_wrench
                 )
                 if np.any(sup - rz < tol.zone_slack):
                     self.stats.necessary += 1
-                    st[i] = -1
                 else:
                     prob = build_coulomb_socp(
                         surf.points[s], surf.normals[s], surf.lam, self.p.model.mu,
                         self.p.model.center_wrench, Az, rz,
                     )  # fmt: skip
-                    st[i] = 1 if self._solve(prob) else -1
+                    filled = self._solve(prob)
             else:
-                vals = (Az @ self.p.W[s].T).max(axis=1) - rz
-                if np.any(vals < tol.zone_slack):
-                    self.stats.necessary += 1
-                    st[i] = -1
-                else:
-                    st[i] = 1 if self._solve(build_inclusion_lp(self.p.W[s], Az, rz)) else -1
-        return bool(st[i] == 1)
+                filled = self._solve(build_inclusion_lp(self.p.W[s], Az, rz))
+            self.code[row, u] = LP_FILLS if filled else LP_MISSES
+        return bool(self.code[row, u] >= LP_FILLS)
 
-    def _patch_fills(self, P: np.ndarray, i: int) -> bool:
-        """``conv(W[P])`` meets zone ``i`` (exact-patch)."""
-        z = int(self.zsel[i])
-        Az, rz = self.p.zones.constraints(z)
+    def _patch_fills(self, P: np.ndarray, u: int) -> bool:
+        """``conv(W[P])`` meets zone ``u`` (exact-patch)."""
+        Az, rz = self.p.zones.constraints(int(self.zsel[u]))
         Wp = self.p.W[P].reshape(-1, 6)
         vals = (Az @ Wp.T).max(axis=1) - rz
         if np.any(vals < tol.zone_slack):
@@ -252,56 +277,96 @@ class _FingerGrower:
             return False
         return self._solve(build_inclusion_lp(Wp, Az, rz))
 
-    def passes(self, P: np.ndarray) -> bool:
-        """Does a patch ``P`` fill every zone of ``S^f``?"""
-        covered = self._simple_rows(P).any(axis=0)
-        if covered.all():
-            self.stats.simple += 1
-            return True
-        if self.inclusion == "simple":
-            return False
-        remaining = np.flatnonzero(~covered)
+    def _zone_fills(self, P: np.ndarray, rows: np.ndarray, u: int) -> bool:
+        """The LP stage for a zone no point of ``P`` fills by Corollary 1: some point's cone
+        (``exact``, ``coulomb``) or the whole patch (``exact-patch``) fills zone ``u``."""
+        from ._kernels import NEEDS_LP
+
         if self.inclusion == "exact-patch":
-            return all(self._patch_fills(P, int(i)) for i in remaining)
-        if self.inclusion == "exact":
-            # one batched necessary test: a point whose cone fails a constraint is ruled out
-            nec = necessary_fill(self.p.W[P], self.p.zones, self.zsel[remaining], tol.zone_slack)
-            for k, s in enumerate(P.tolist()):
-                st = self.state.setdefault(s, np.zeros(self.nz, dtype=np.int8))
-                rej = remaining[~nec[k]]
-                self.stats.necessary += int((st[rej] == 0).sum())
-                st[rej] = np.where(st[rej] == 0, -1, st[rej])
-        for i in remaining.tolist():
-            if not any(self._point_fills(int(s), i) for s in P):
-                return False
-        return True
+            return self._patch_fills(P, u)
+        codes = self.code[rows, u]
+        return any(
+            self._lp_fills(int(P[k]), int(rows[k]), u)
+            for k in np.flatnonzero(codes == NEEDS_LP).tolist()
+        )
+
+    def test(self, C: np.ndarray) -> np.ndarray:
+        """Which candidate centres of ``C`` pass for this finger (their patch fills every zone)."""
+        from ._kernels import LP, LP_NECESSARY, SIMPLE, test_candidates
+
+        p = self.p
+        surf = p.surface
+        out = np.zeros(len(C), dtype=bool)
+        ok = surf.valid[C]
+        Cv = C[ok]
+        if len(Cv) == 0 or self.nz == 0:
+            out[ok] = True
+            return out
+        pt = compute_patches(
+            surf.graph, surf.vertices, Cv, p.patch_radius, p.patch_metric, surf.valid
+        )
+        pptr = pt.matrix.indptr.astype(np.int64)
+        pidx = pt.matrix.indices.astype(np.int64)
+        self._rows(np.unique(pidx))
+        mode = {"simple": SIMPLE, "exact": LP_NECESSARY}.get(self.inclusion, LP)
+        uncovered = np.zeros((len(Cv), self.nz), dtype=bool)
+        self.stamp = test_candidates(
+            self.W, self.ZA, self.Zr, self.zptr, float(tol.zone_slack), mode,
+            pptr, pidx, self.row_of, self.code, self.witness, self.order, self.mark,
+            self.stamp, uncovered, self.counts,
+        )  # fmt: skip
+        passed = np.logical_not(uncovered.any(axis=1))
+        self.stats.simple += int(passed.sum())
+        if self.inclusion != "simple":
+            for c in np.flatnonzero(~passed).tolist():
+                P = pidx[pptr[c] : pptr[c + 1]]
+                prow = self.row_of[P]
+                passed[c] = all(
+                    self._zone_fills(P, prow, u) for u in np.flatnonzero(uncovered[c]).tolist()
+                )
+        out[ok] = passed
+        return out
 
     # -- Algorithm 1 -------------------------------------------------------------------------
-    def grow(self, progress: ProgressFn | None = None) -> tuple[np.ndarray, int]:
+    def grow(self, progress: ProgressFn | None = None, chunk: int = 256) -> tuple[np.ndarray, int]:
         surf = self.p.surface
+        graph = surf.graph
         start = int(self.p.centers[self.f])
-        region = [start]
-        visited = {start}
-        queue: deque[int] = deque()
-        for z in surf.neighbors(start).tolist():
-            if z not in visited:
-                visited.add(z)
-                queue.append(z)
+        visited = np.zeros(len(surf.vertices), dtype=bool)
+        visited[start] = True
+        region = [np.array([start], dtype=np.int64)]
+        n_region = 1
+        level = self._new_neighbors(graph, np.array([start]), visited)
         n_tested = 0
-        while queue:
-            z = queue.popleft()
-            n_tested += 1
-            if surf.valid[z] and self.passes(self.p.patch(z)):
-                region.append(z)
-                for y in surf.neighbors(z).tolist():
-                    if y not in visited:
-                        visited.add(y)
-                        queue.append(y)
-            if progress is not None and n_tested % 25 == 0:
-                progress(self.f, n_tested, len(region), False)
+        while len(level):
+            passed = np.concatenate(
+                [level[i : i + chunk][self.test(level[i : i + chunk])]
+                 for i in range(0, len(level), chunk)]
+            )  # fmt: skip
+            n_tested += len(level)
+            region.append(passed)
+            n_region += len(passed)
+            level = self._new_neighbors(graph, passed, visited)
+            if progress is not None:
+                progress(self.f, n_tested, n_region, False)
+        if self.inclusion == "exact":
+            from ._kernels import MISSES
+
+            self.stats.necessary += int((self.code[: self.n_rows] == MISSES).sum())
         if progress is not None:
-            progress(self.f, n_tested, len(region), True)
-        return np.array(sorted(region), dtype=np.int64), n_tested
+            progress(self.f, n_tested, n_region, True)
+        return np.sort(np.concatenate(region)), n_tested
+
+    @staticmethod
+    def _new_neighbors(graph: sp.csr_matrix, zs: np.ndarray, visited: np.ndarray) -> np.ndarray:
+        """Unvisited mesh neighbours of ``zs``, ascending; marks them visited."""
+        if len(zs) == 0:
+            return np.zeros(0, dtype=np.int64)
+        ptr, idx = graph.indptr, graph.indices
+        nb = np.concatenate([idx[ptr[z] : ptr[z + 1]] for z in zs.tolist()])
+        nb = np.unique(nb[~visited[nb]]).astype(np.int64)
+        visited[nb] = True
+        return nb
 
 
 @dataclass
