@@ -1,0 +1,86 @@
+"""Every benchmark's ``--quick`` mode runs as ``python -m benchmarks.<name>`` and writes its files.
+
+No timing thresholds: only that each run ends cleanly and leaves tidy rows and a markdown table.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))  # benchmarks/ is a package at the repository root
+
+CASES = {
+    "icr_scaling": [],
+    "solvers": ["--backends", "highs,clarabel,daqp"],
+    "quality": [],
+    "reference": [],
+}
+
+
+def run_benchmark(name: str, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    return subprocess.run(
+        [sys.executable, "-m", f"benchmarks.{name}", "--quick", "--out", str(out), *extra],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_benchmark_quick(name: str, tmp_path: Path) -> None:
+    if name == "reference" and not (ROOT / "tests" / "data" / "icrcpp" / "vectors.json").is_file():
+        if not os.environ.get("ICR_REFERENCE_DATA"):
+            pytest.skip("no icrcpp reference data")
+    proc = run_benchmark(name, tmp_path, *CASES[name])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = list(csv.DictReader(open(tmp_path / f"{name}_runs.csv")))
+    assert rows, "no rows written"
+    doc = json.loads((tmp_path / f"{name}_runs.json").read_text())
+    assert len(doc["rows"]) == len(rows) and "command" in doc["meta"]
+    md = (tmp_path / f"{name}.md").read_text()
+    assert f"python -m benchmarks.{name} --quick" in md
+    assert "|---|" in md
+    assert "|---|" in proc.stdout
+    if name == "icr_scaling":
+        check_icr_scaling(tmp_path)
+
+
+def check_icr_scaling(out: Path) -> None:
+    assert (out / "icr_scaling.png").stat().st_size > 0
+    md = (out / "icr_scaling.md").read_text()
+    assert "qhull floor s" in md and "total s" in md
+    rows = list(csv.DictReader(open(out / "icr_scaling_runs.csv")))
+    for row in rows:
+        phases = sum(float(row[k]) for k in ("prepare_s", "hull_s", "zones_s", "regions_s"))
+        assert phases <= float(row["total_s"]) + 1e-6
+        assert float(row["qhull_s"]) > 0
+    assert max(int(row["G"]) for row in rows) > 4  # r = 3 mm reaches beyond the four centres
+
+
+def test_solvers_verdicts(tmp_path: Path) -> None:
+    from benchmarks.solvers import judge
+
+    rows = [
+        dict(family="f", problem=0, backend=b, status=s, objective=o, violation=v)
+        for b, s, o, v in [
+            ("a", "optimal", 1.0, 0.0),
+            ("b", "optimal", 1.0 + 1e-9, 0.0),
+            ("c", "optimal", 1.1, 0.0),
+            ("d", "infeasible", float("nan"), float("nan")),
+            ("e", "error", float("nan"), float("nan")),
+        ]
+    ]
+    judge(rows)
+    assert [r["verdict"] for r in rows] == ["agree", "agree", "wrong", "wrong", "failed"]
