@@ -3,7 +3,7 @@
 Twenty force-closure prototype grasps on the RedCup_5k reference model (icrcpp profile, mu 0.8,
 L = 6, alpha 0.5): each is the reference 4-finger grasp with every centre moved by a short
 random walk on the mesh, kept when its centre points are force closure. Every grasp is grown
-with small patches (r = 3 mm, ``simple``) by default.
+with small patches (r = 5 mm, ``simple``; about 70k GWS facets each) by default.
 
 ``processes=1`` runs the jobs in this process, one after another, with no pool (the serial
 baseline, warm); ``processes=N`` uses a fresh pool per repeat (forkserver), so its time includes
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--grasps", type=int, default=20)
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--radius", type=float, default=0.003, help="patch radius r (metres)")
+    ap.add_argument("--radius", type=float, default=0.005, help="patch radius r (metres)")
     ap.add_argument("--inclusion", default="simple")
     ap.add_argument("--out", default=str(HERE / "results"))
     a = ap.parse_args(argv)

@@ -6,8 +6,12 @@ read by :func:`icr_opt.datasets.load_surface`), its centre points and the keywor
 :class:`concurrent.futures.ProcessPoolExecutor` and returns one :class:`JobResult` per job, in the
 order the jobs were given.
 
-- Workers start with ``forkserver`` where the platform has it (the server preloads icr_opt's
-  pipeline once), else ``spawn``; never a plain ``fork`` of a process that may hold threads.
+- Workers start with ``forkserver`` where the platform has it, else ``spawn``; never a plain
+  ``fork`` of a process that may hold threads. The forkserver imports the pipeline and grows
+  one tiny region set (``icr_opt._batch_warmup``) once, so every worker forks warm: numba's
+  kernels loaded, qhull and the LP backend imported.
+- A script that calls :func:`compute_many` needs the usual ``if __name__ == "__main__":``
+  guard, as for any spawn/forkserver pool.
 - Every worker loads each surface once: the initializer preloads the distinct surfaces of the
   batch, and a per-worker cache covers the rest.
 - Inside a worker the fingers grow serially (``parallel=False`` unless a job says otherwise), so
@@ -75,10 +79,12 @@ PRELOAD = (
     "scipy.optimize",
     "trimesh",
     "icr_opt.regions",
+    "icr_opt._kernels",
     "icr_opt.datasets",
     "icr_opt.family",
     "icr_opt.backends.highs_",
     "icr_opt.batch",
+    "icr_opt._batch_warmup",  # grows one tiny region set, so workers fork with warm kernels
 )
 
 
@@ -213,8 +219,10 @@ def _surface(key: tuple[str, str, float]) -> Surface:
 
 
 def _init_worker(keys: Sequence[tuple[str, str, float]]) -> None:
-    """Pool initializer: leave Ctrl-C to the parent, preload the batch's surfaces."""
+    """Pool initializer: leave Ctrl-C to the parent, warm up, preload the batch's surfaces."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import icr_opt._batch_warmup  # noqa: F401 - already done in a forkserver; spawn pays here
+
     for key in keys:
         try:
             _surface(key)

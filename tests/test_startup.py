@@ -17,7 +17,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Modules that must not be loaded by ``import icr_opt`` or by ``icr-opt --help``.
-HEAVY = ("cvxpy", "scipy.spatial", "clarabel", "osqp", "qpsolvers", "trimesh", "matplotlib")
+HEAVY = (
+    "cvxpy",
+    "scipy.spatial",
+    "clarabel",
+    "osqp",
+    "qpsolvers",
+    "trimesh",
+    "matplotlib",
+    "numba",
+)
 
 
 def _loaded_after(code: str) -> list[str]:

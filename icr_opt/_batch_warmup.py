@@ -1,0 +1,34 @@
+"""Warm-up for :mod:`icr_opt.batch` workers (not public; importing it does the work).
+
+The forkserver imports this module once, before it forks any worker: it grows regions on a
+small icosphere with each inclusion test, so numba's compiled kernels, the qhull and LP code
+paths and their imports are loaded in the server and every forked worker starts warm. Any
+failure is ignored: a worker that starts cold is only slower.
+"""
+
+from __future__ import annotations
+
+__all__: list[str] = []
+
+
+def warm_up() -> None:
+    """Run the pipeline once on a tiny object (errors ignored)."""
+    import warnings
+
+    try:
+        import trimesh
+
+        from .regions import compute_regions
+        from .surface import Surface
+
+        surf = Surface.from_mesh(trimesh.creation.icosphere(subdivisions=2), "paper")
+        centers = [0, 13, 27, 150]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for kw in ({}, {"patch_radius": 0.2}, {"inclusion": "exact"}):
+                compute_regions(surf, centers, alpha=0.5, parallel=False, **kw)  # type: ignore[arg-type]
+    except Exception:  # noqa: BLE001 - a cold worker is slower, not wrong
+        pass
+
+
+warm_up()
