@@ -289,3 +289,32 @@ def test_fallback_solver_is_checked_before_work() -> None:
     # the simple test solves nothing, so a fallback is ignored (and not recorded)
     res = compute_regions(s, v["centers"], fallback_solver="clarabel", **kw)
     assert "fallback_solver" not in res.to_json()["parameters"]
+
+
+def test_family_backends_name_their_solvers_time_limit() -> None:
+    from icr_opt.backends import cvxpy_, daqp_, qpsolvers_
+
+    assert cvxpy_.time_limit_options(2.0, "CLARABEL") == {"time_limit": 2.0}
+    assert cvxpy_.time_limit_options(2.0, "SCS") == {"time_limit_secs": 2.0}
+    assert cvxpy_.time_limit_options(2.0, "SCIPY") == {"scipy_options": {"time_limit": 2.0}}
+    assert cvxpy_.time_limit_options(2.0, "DAQP") == {}
+    assert qpsolvers_.time_limit_options(2.0, "highs") == {"time_limit": 2.0}
+    assert qpsolvers_.time_limit_options(2.0, "scs") == {"time_limit_secs": 2.0}
+    assert daqp_.time_limit_options(2.0) == {}
+
+
+def test_time_limit_reaches_a_family_backend(monkeypatch: pytest.MonkeyPatch) -> None:
+    if "qpsolvers:highs" not in available():
+        pytest.skip("qpsolvers:highs not installed")
+    import qpsolvers
+
+    seen: dict[str, Any] = {}
+    real = qpsolvers.solve_problem
+
+    def spy(problem: Any, solver: str, **kwargs: Any) -> Any:
+        seen.update(kwargs)
+        return real(problem, solver=solver, **kwargs)
+
+    monkeypatch.setattr(qpsolvers, "solve_problem", spy)
+    sol = solve(_unique_lp(), "qpsolvers:highs", time_limit=30.0)
+    assert sol.found and seen.get("time_limit") == 30.0
