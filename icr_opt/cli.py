@@ -464,20 +464,23 @@ def _run(a: argparse.Namespace) -> int:
         rc = fn(a)
         return rc() if callable(rc) else int(rc)
     box: dict[str, Any] = {}
+    done = threading.Event()  # not Thread.is_alive: an interrupted join() marks it stopped
 
     def work() -> None:
         try:
             box["rc"] = fn(a)
         except BaseException as exc:  # handed to the main thread
             box["exc"] = exc
+        finally:
+            done.set()
 
     folder = os.path.abspath(a.out) if a.command == "demo" else None
     before = _atomic_temporaries(folder) if folder else set()
     worker = threading.Thread(target=work, name=f"icr-opt-{a.command}", daemon=True)
     worker.start()
     try:
-        while worker.is_alive():
-            worker.join(0.1)
+        while not done.wait(0.1):
+            pass
     except KeyboardInterrupt:
         if folder:  # an interrupted demo may be inside an atomic write
             for tmp in _atomic_temporaries(folder) - before:
@@ -485,7 +488,7 @@ def _run(a: argparse.Namespace) -> int:
                     os.unlink(tmp)
                 except OSError:
                     pass
-        raise _Abandoned(worker) from None
+        raise _Abandoned(done) from None
     if "exc" in box:
         raise box["exc"]
     rc = box["rc"]
@@ -495,9 +498,9 @@ def _run(a: argparse.Namespace) -> int:
 class _Abandoned(KeyboardInterrupt):
     """Ctrl-C while a worker thread still computes: the process must end without joining it."""
 
-    def __init__(self, worker: threading.Thread) -> None:
+    def __init__(self, done: threading.Event) -> None:
         super().__init__()
-        self.worker = worker
+        self.done = done
 
 
 def cmd_render(a: argparse.Namespace) -> int:
@@ -546,7 +549,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt as exc:
         print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
-        if isinstance(exc, _Abandoned) and exc.worker.is_alive():
+        if isinstance(exc, _Abandoned) and not exc.done.is_set():
             # the worker (and any thread pool under it) cannot be stopped from here, and the
             # interpreter would wait for it at exit: end the process now; nothing was written
             try:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from conftest import DATA, requires_reference
 
 from icr_opt.api import grasp_quality
 from icr_opt.cli import main
@@ -359,8 +360,10 @@ def test_max_facets_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFi
 # -- Ctrl-C --------------------------------------------------------------------------------
 
 
-def _interrupt(args: list[str], wait_for: str, tmp_path: Path) -> tuple[int, list[str], float]:
-    """Start ``icr-opt ARGS``, send SIGINT once stderr shows ``wait_for``, return the outcome."""
+def _interrupt(
+    args: list[str], wait_for: str, tmp_path: Path, settle: float = 0.5
+) -> tuple[int, list[str], float]:
+    """Start ``icr-opt ARGS``, send SIGINT ``settle`` s after stderr shows ``wait_for``."""
     env = dict(os.environ)
     env.pop("ICR_OPT_DEBUG", None)
     proc = subprocess.Popen(
@@ -379,7 +382,7 @@ def _interrupt(args: list[str], wait_for: str, tmp_path: Path) -> tuple[int, lis
             if wait_for in line:
                 break
         assert any(wait_for in ln for ln in seen), seen
-        time.sleep(0.5)  # well inside the long computation now
+        time.sleep(settle)  # well inside the long computation now
         t = time.monotonic()
         proc.send_signal(signal.SIGINT)
         rest, out = proc.communicate(timeout=30)[::-1]
@@ -421,3 +424,21 @@ def test_ctrl_c_during_the_demo(tmp_path: Path) -> None:
     for f in out.iterdir() if out.exists() else []:
         assert not f.name.startswith(".icr-"), f  # no temporary file left
         json.loads(f.read_text())  # whatever was written is whole
+
+
+@requires_reference
+def test_ctrl_c_while_the_fingers_grow_in_worker_threads(tmp_path: Path) -> None:
+    """The growth runs in a thread pool under the command's worker thread: Ctrl-C must not wait
+    for it (the interpreter would join the pool at exit) and must leave no file."""
+    out = tmp_path / "out" / "result.json"
+    out.parent.mkdir()
+    args = [
+        "regions", str(DATA / "beer_can.obj"), "--centers", "2842,3254,4411,5702",
+        "--conventions", "icrcpp", "--mu", "0.8", "--cone-edges", "6", "--tws-radius", "0.02",
+        "--patch-radius", "4", "--inclusion", "exact-patch", "--json", str(out),
+    ]  # fmt: skip
+    rc, rest, took = _interrupt(args, "building the prototype", tmp_path, settle=5.0)
+    assert rc == 130, f"the run ended before SIGINT came ({rest}); pick a longer case"
+    assert rest == ["icr-opt: interrupted"], rest
+    assert took < 10, took
+    assert list(out.parent.iterdir()) == []
