@@ -261,3 +261,35 @@ def test_help_does_not_import_cvxpy() -> None:
     imported = [ln.rsplit("|", 1)[-1].strip() for ln in proc.stderr.splitlines() if "|" in ln]
     assert "icr_opt" in imported  # the import log is really there
     assert not any(m.split(".")[0] == "cvxpy" for m in imported), "cvxpy imported by --help"
+
+
+# -- warnings and the reliability options -----------------------------------------------------
+
+
+def test_warnings_are_one_line_each_and_quiet_silences_them(tmp_path: Path) -> None:
+    """A degenerate mesh is answered with one ``icr-opt: warning:`` line per finding."""
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=1)
+    mid = (m.vertices[0] + m.vertices[1]) / 2  # only in a zero-area face: no normal
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in [*m.vertices, mid]]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in [*m.faces, (0, 1, 42)]]
+    mesh = tmp_path / "stray.obj"
+    mesh.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "q.json"
+    proc = icr("quality", mesh, "--centers", "28,25,33,38", "--json", out)
+    assert proc.returncode == 0, proc.stderr
+    warn = [ln for ln in proc.stderr.splitlines() if ln.startswith("icr-opt: warning:")]
+    assert len(warn) == 2, proc.stderr
+    assert "zero area" in warn[0] and "undefined normals" in warn[1], proc.stderr
+    assert all(ln.startswith("icr-opt: ") for ln in proc.stderr.splitlines()), proc.stderr
+    doc = json.loads(out.read_text())
+    assert doc["mesh"]["undefined_normals"] == 1 and len(doc["warnings"]) == 2
+    quiet = icr("quality", mesh, "--centers", "28,25,33,38", "--quiet")
+    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
+
+
+@pytest.mark.parametrize("command", ["quality", "regions"])
+def test_reliability_options_are_documented(command: str) -> None:
+    proc = icr(command, "--help")
+    assert "--fix-normals" in proc.stdout and "--max-facets" in proc.stdout

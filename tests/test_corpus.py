@@ -202,6 +202,7 @@ def test_error_messages_say_what_is_wrong(capsys: pytest.CaptureFixture[str]) ->
         "alpha-above-one": "--alpha",
         "unknown-profile": "invalid choice",
         "max-facets-exceeded": "facets",
+        "centre-with-undefined-normal": "undefined normal",
     }
     for case in CASES:
         if case["id"] in expect:

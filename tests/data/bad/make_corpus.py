@@ -91,7 +91,9 @@ def files() -> dict[str, str | bytes]:
     nan_V[1, 0] = np.nan
     inf_tris = tet_tris.copy()
     inf_tris[2, 1, 2] = np.inf
-    isolated = obj_text(np.vstack([V, [[5.0, 5.0, 5.0]]]), F)
+    # vertex 42 sits on the edge (0, 1) and only in a zero-area face: its normal is undefined
+    # (an unreferenced vertex would not do: trimesh's OBJ reader drops it)
+    undefined = obj_text(np.vstack([V, (V[0] + V[1]) / 2]), np.vstack([F, [[0, 1, 42]]]))
     return {
         GOOD: good_obj,
         "empty.obj": "",
@@ -119,7 +121,7 @@ def files() -> dict[str, str | bytes]:
         "faces_only.obj": "f 1 2 3\nf 1 3 4\n",
         "unknown_format.xyz": "0 0 0\n1 0 0\n0 1 0\n",
         "all_at_origin.obj": "v 0 0 0\nv 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\nf 1 3 4\n",
-        "isolated_vertex.obj": isolated,
+        "undefined_normal.obj": undefined,
     }
 
 
@@ -159,7 +161,7 @@ def cases() -> list[dict[str, Any]]:
     out += [
         case("normals-from-file-but-none", GOOD, [*good, "--conventions", "icrcpp"],
              {**lg, "conventions": "icrcpp"}, "MeshError", commands=qr),
-        case("centre-with-undefined-normal", "isolated_vertex.obj", ["--centers", "28,25,42"],
+        case("centre-with-undefined-normal", "undefined_normal.obj", ["--centers", "28,25,42"],
              {"centers": [28, 25, 42]}, "InputError", commands=qr),
         case("centre-duplicate", GOOD, ["--centers", "28,25,33,33"],
              {"centers": [28, 25, 33, 33]}, "InputError", commands=qr),
