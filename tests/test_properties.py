@@ -363,22 +363,32 @@ def measure_rotations(n: int = 60, seed: int = 0) -> dict[str, Any]:
     """Jaccard index over ``n`` random (object, grasp, rotation) triples."""
     import warnings
 
-    warnings.filterwarnings("ignore", message=".*assume.*")  # used here outside a test
     rng = np.random.default_rng(seed)
     rows: list[dict[str, Any]] = []
     rejected = 0
-    while len(rows) < n:
-        kind = KINDS[len(rows) % len(KINDS)]
-        obj = (kind, int(rng.integers(0, 2**16)))
-        q = tuple(float(v) for v in rng.normal(size=4))
-        try:
-            j = rotation_jaccard(obj, int(rng.integers(0, 2**16)), q)
-        except Exception as exc:  # hypothesis' assume() rejects an object with no FC grasp
-            if type(exc).__name__ != "UnsatisfiedAssumption":
-                raise
-            rejected += 1
-            continue
-        rows.append({"object": kind, "seed": obj[1], "jaccard": j})
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*assume.*")  # used here outside a test
+        while len(rows) < n:
+            rejected += _measure_one(rng, rows)
+    return _summary(rows, rejected)
+
+
+def _measure_one(rng: np.random.Generator, rows: list[dict[str, Any]]) -> int:
+    """Append one measured triple to ``rows``; 1 if the drawn triple was rejected, else 0."""
+    kind = KINDS[len(rows) % len(KINDS)]
+    obj = (kind, int(rng.integers(0, 2**16)))
+    q = tuple(float(v) for v in rng.normal(size=4))
+    try:
+        j = rotation_jaccard(obj, int(rng.integers(0, 2**16)), q)
+    except Exception as exc:  # hypothesis' assume() rejects an object with no FC grasp
+        if type(exc).__name__ != "UnsatisfiedAssumption":
+            raise
+        return 1
+    rows.append({"object": kind, "seed": obj[1], "jaccard": j})
+    return 0
+
+
+def _summary(rows: list[dict[str, Any]], rejected: int) -> dict[str, Any]:
     js = np.array([r["jaccard"] for r in rows])
     return {
         "what": "Jaccard index of pooled (finger, vertex) region sets before/after a random "
