@@ -187,8 +187,8 @@ def run(
     quick: bool,
     backends: list[str] | None = None,
     *,
-    time_limit: float = 5.0,
-    budget: float = 40.0,
+    time_limit: float = 2.0,
+    budget: float = 15.0,
     seed: int = 0,
 ) -> list[dict[str, Any]]:
     """Solve every problem on every capable backend; one row per (problem, backend)."""
@@ -333,10 +333,10 @@ RECOMMEND_COLUMNS = [
 def main(argv: list[str] | None = None) -> int:
     ap = C.parser(NAME, __doc__)
     ap.add_argument("--backends", default=None, help="comma-separated backend names (default all)")
-    ap.add_argument("--time-limit", type=float, default=5.0, help="seconds per problem")
+    ap.add_argument("--time-limit", type=float, default=2.0, help="seconds per problem")
     ap.add_argument("--budget", type=float, default=None, help="seconds per backend and family")
     a = ap.parse_args(argv)
-    budget = a.budget if a.budget is not None else (10.0 if a.quick else 40.0)
+    budget = a.budget if a.budget is not None else (5.0 if a.quick else 15.0)
     rows = run(a.quick, a.backends.split(",") if a.backends else None,
                time_limit=a.time_limit, budget=budget)  # fmt: skip
     out = Path(a.out)
