@@ -81,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [{"surface": path, "centers": c, "conventions": "icrcpp"} for c in grasps]
     common = dict(mu=0.8, cone_edges=6, alpha=0.5, patch_radius=a.radius, inclusion=a.inclusion)
     times: dict[int, list[float]] = {1: [], a.processes: []}
+    job_wall: dict[int, list[float]] = {1: [], a.processes: []}
+    job_cpu: dict[int, list[float]] = {1: [], a.processes: []}
     regions: dict[int, list[list[list[int]]]] = {}
     for rep in range(a.repeats):
         for procs in (1, a.processes):
@@ -88,6 +90,8 @@ def main(argv: list[str] | None = None) -> int:
             res = compute_many(jobs, processes=procs, progress=False, **common)
             dt = time.perf_counter() - t
             times[procs].append(dt)
+            job_wall[procs].append(sum(j.seconds for j in res))
+            job_cpu[procs].append(sum(j.cpu_seconds for j in res))
             regions[procs] = [[r.tolist() for r in j.regions or []] for j in res]
             print(f"repeat {rep + 1}: {procs} process(es) {dt:.2f} s", file=sys.stderr)
     same = regions[1] == regions[a.processes]
@@ -98,6 +102,13 @@ def main(argv: list[str] | None = None) -> int:
     print("|---:|---:|---:|---:|")
     print(f"| 1 (in-process) | {t1:.2f} | {a.grasps / t1:.2f} | 1.00 |")
     print(f"| {a.processes} (pool) | {tn:.2f} | {a.grasps / tn:.2f} | {speedup:.2f} |")
+    cpu1, cpun = statistics.median(job_cpu[1]), statistics.median(job_cpu[a.processes])
+    wall1, walln = statistics.median(job_wall[1]), statistics.median(job_wall[a.processes])
+    print(
+        f"\nsum over jobs (median of repeats): 1 process {wall1:.2f} s wall / {cpu1:.2f} s CPU; "
+        f"pool {walln:.2f} s wall / {cpun:.2f} s CPU. Jobs whose wall time exceeds their CPU "
+        "time were waiting for a core (other load on the machine)."
+    )
     print(
         f"\n{a.grasps} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}; target >= 1.7x on "
         f"2 cores: {'met' if speedup >= 1.7 else 'NOT met'}; regions identical: {same}"
@@ -112,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
         "seconds": {str(k): v for k, v in times.items()},
         "median_s": {"1": t1, str(a.processes): tn},
         "speedup": speedup,
+        "jobs_wall_s": {"1": job_wall[1], str(a.processes): job_wall[a.processes]},
+        "jobs_cpu_s": {"1": job_cpu[1], str(a.processes): job_cpu[a.processes]},
         "target": 1.7,
         "regions_identical": same,
         "machine": {

@@ -184,6 +184,8 @@ class JobResult:
         ``errors="return"``.
     seconds : float
         Wall-clock time of the job inside its worker.
+    cpu_seconds : float
+        CPU time of the worker process during the job (``time.process_time``).
     """
 
     index: int
@@ -192,6 +194,7 @@ class JobResult:
     document: dict[str, Any] | None
     error: str | None
     seconds: float
+    cpu_seconds: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -234,7 +237,7 @@ def run_job(index: int, job: Job, errors: str = "raise") -> JobResult:
     """Compute one job in this process (what a worker runs); surfaces are cached."""
     from .regions import compute_regions
 
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     params = dict(job.params)
     params.setdefault("parallel", False)
     try:
@@ -245,10 +248,14 @@ def run_job(index: int, job: Job, errors: str = "raise") -> JobResult:
     except ICRError as exc:
         if errors == "raise":
             raise
+        why = f"{type(exc).__name__}: {exc}"
         return JobResult(
-            index, job, None, None, f"{type(exc).__name__}: {exc}", time.perf_counter() - t
+            index, job, None, None, why, time.perf_counter() - t, time.process_time() - c
         )
-    return JobResult(index, job, res.regions, res.to_json(), None, time.perf_counter() - t)
+    return JobResult(
+        index, job, res.regions, res.to_json(), None, time.perf_counter() - t,
+        time.process_time() - c,
+    )  # fmt: skip
 
 
 # -- the caller side ---------------------------------------------------------------------------
