@@ -23,6 +23,7 @@ __all__ = [
     "Patches",
     "compute_patches",
     "compute_patch",
+    "patch_lists",
 ]
 
 
@@ -208,6 +209,50 @@ def compute_patch(
     return compute_patches(graph, vertices, [s], r, metric, valid)[0]
 
 
+def patch_lists(
+    graph: sp.csr_matrix,
+    vertices: np.ndarray,
+    seeds: np.ndarray | list[int],
+    r: float,
+    metric: str = "edge",
+    valid: np.ndarray | None = None,
+    chunk: int = 64,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The patches of :func:`compute_patches` as bare CSR arrays ``(indptr, indices)``, int64.
+
+    Row ``i`` (``indices[indptr[i] : indptr[i + 1]]``) is ``P(seeds[i], r)``, ascending.
+    """
+    seeds = np.asarray(seeds, dtype=np.int64).ravel()
+    if not (np.isfinite(r) and r >= 0):
+        raise InputError(f"patch radius must be >= 0, not {r}")
+    if metric not in ("edge", "euclidean"):
+        raise InputError(f"patch metric must be 'edge' or 'euclidean', not {metric!r}")
+    if r == 0:
+        return np.arange(len(seeds) + 1, dtype=np.int64), seeds.copy()
+    if metric == "edge":
+        limit = r * (1.0 + tol.patch_relative)
+        rows: list[np.ndarray] = []
+        for start in range(0, len(seeds), chunk):
+            part = seeds[start : start + chunk]
+            dist = csgraph.dijkstra(graph, directed=False, indices=part, limit=limit)
+            rows += [np.flatnonzero(d <= limit) for d in np.atleast_2d(dist)]
+        ptr = np.concatenate([[0], np.cumsum([len(x) for x in rows])]).astype(np.int64)
+        idx = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, np.int64)
+    else:
+        from ._kernels import euclidean_patches
+
+        ptr, idx = euclidean_patches(
+            graph.indptr.astype(np.int64), graph.indices.astype(np.int64),
+            np.ascontiguousarray(vertices, dtype=np.float64), seeds, float(r),
+        )  # fmt: skip
+    if valid is not None:
+        lens = np.diff(ptr)
+        keep = valid[idx] | (idx == np.repeat(seeds, lens))
+        ptr = np.concatenate([[0], np.cumsum(np.add.reduceat(keep, ptr[:-1]) if len(idx) else lens)])
+        idx = idx[keep]
+    return ptr.astype(np.int64), idx
+
+
 def compute_patches(
     graph: sp.csr_matrix,
     vertices: np.ndarray,
@@ -235,32 +280,7 @@ def compute_patches(
         Vertices that may be contacts; others are left out of every patch.
     """
     seeds = np.asarray(seeds, dtype=np.int64).ravel()
-    if not (np.isfinite(r) and r >= 0):
-        raise InputError(f"patch radius must be >= 0, not {r}")
-    if metric not in ("edge", "euclidean"):
-        raise InputError(f"patch metric must be 'edge' or 'euclidean', not {metric!r}")
-    S = graph.shape[0]
-    rows: list[np.ndarray] = []
-    if r == 0:
-        rows = [np.array([s], dtype=np.int64) for s in seeds]
-    elif metric == "edge":
-        limit = r * (1.0 + tol.patch_relative)
-        for start in range(0, len(seeds), chunk):
-            part = seeds[start : start + chunk]
-            dist = csgraph.dijkstra(graph, directed=False, indices=part, limit=limit)
-            for d in np.atleast_2d(dist):
-                rows.append(np.flatnonzero(d <= limit))
-    else:
-        from ._kernels import euclidean_patches
-
-        ptr, idx = euclidean_patches(
-            graph.indptr.astype(np.int64), graph.indices.astype(np.int64),
-            np.ascontiguousarray(vertices, dtype=np.float64), seeds, float(r),
-        )  # fmt: skip
-        rows = np.split(idx, ptr[1:-1])
-    if valid is not None:
-        rows = [row[valid[row] | (row == s)] for row, s in zip(rows, seeds, strict=True)]
-    indptr = np.concatenate([[0], np.cumsum([len(x) for x in rows])]).astype(np.int64)
-    indices = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
+    indptr, indices = patch_lists(graph, vertices, seeds, r, metric, valid, chunk)
     data = np.ones(len(indices), dtype=bool)
+    S = graph.shape[0]
     return Patches(seeds, sp.csr_matrix((data, indices, indptr), shape=(len(seeds), S)))

@@ -183,7 +183,9 @@ def necessary_fill(
     return out
 
 
-def build_inclusion_lp(Ws: np.ndarray, Az: np.ndarray, rho_z: np.ndarray) -> LinearProgram:
+def build_inclusion_lp(
+    Ws: np.ndarray, Az: np.ndarray, rho_z: np.ndarray, *, prune: bool = True
+) -> LinearProgram:
     """Proposition 1 as an LP feasibility problem.
 
     .. math:: \\exists \\lambda \\ge 0,\\; \\mathbf 1^T \\lambda = 1:\\;
@@ -195,11 +197,19 @@ def build_inclusion_lp(Ws: np.ndarray, Az: np.ndarray, rho_z: np.ndarray) -> Lin
         The wrenches whose convex hull is tested (one point's cone, or a whole patch).
     Az : (m, 6) float, rho_z : (m,) float
         The zone ``A_z w >= rho_z``.
+    prune : bool
+        Drop the constraints that every wrench of ``Ws`` meets: they hold for every convex
+        combination, so the feasible set is the same. A zone has hundreds to thousands of
+        facets and a nearby cone violates only a few, so the LP shrinks to a handful of rows.
     """
     K = len(Ws)
+    C = Az @ Ws.T
+    if prune:
+        keep = (C - rho_z[:, None]).min(axis=1) < 0
+        C, rho_z = C[keep], rho_z[keep]
     return LinearProgram(
         c=np.zeros(K),
-        A_ub=-(Az @ Ws.T),
+        A_ub=-C,
         b_ub=-rho_z,
         A_eq=np.ones((1, K)),
         b_eq=np.ones(1),

@@ -18,7 +18,13 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from .contact import ContactModel, compute_patches, primitive_wrenches, wrench_matrix
+from .contact import (
+    ContactModel,
+    compute_patches,
+    patch_lists,
+    primitive_wrenches,
+    wrench_matrix,
+)
 from .exceptions import InputError, NotForceClosure
 from .hull import WrenchSpace, compute_wrench_space
 from .inclusion import (
@@ -71,6 +77,18 @@ class Prototype:
         )[0]
 
 
+def _surface_wrenches(surface: Surface, model: ContactModel) -> np.ndarray:
+    """``W`` of every vertex under ``model``, computed once per surface and model (read-only)."""
+    cache = surface.__dict__.setdefault("_wrench_cache", {})
+    key = (model, id(surface.vertices), id(surface.normals), surface.origin.tobytes(), surface.lam)
+    if key not in cache:
+        W = primitive_wrenches(surface.points, surface.normals, surface.lam, model)
+        W.setflags(write=False)
+        cache.clear()
+        cache[key] = W
+    return cache[key]
+
+
 def build_prototype(
     surface: Surface,
     centers: Sequence[int] | np.ndarray,
@@ -109,7 +127,7 @@ def build_prototype(
         mu, cone_edges, conv.center_wrench if center_wrench is None else center_wrench, soft_mu
     )
     metric = patch_metric or conv.patch_metric
-    W = primitive_wrenches(surface.points, surface.normals, surface.lam, model)
+    W = _surface_wrenches(surface, model)
     pt = compute_patches(surface.graph, surface.vertices, I, patch_radius, metric, surface.valid)
     patches = [pt[f] for f in range(len(I))]
     grasp = np.unique(pt.matrix.indices)
@@ -302,11 +320,9 @@ class _FingerGrower:
         if len(Cv) == 0 or self.nz == 0:
             out[ok] = True
             return out
-        pt = compute_patches(
+        pptr, pidx = patch_lists(
             surf.graph, surf.vertices, Cv, p.patch_radius, p.patch_metric, surf.valid
         )
-        pptr = pt.matrix.indptr.astype(np.int64)
-        pidx = pt.matrix.indices.astype(np.int64)
         self._rows(np.unique(pidx))
         mode = {"simple": SIMPLE, "exact": LP_NECESSARY}.get(self.inclusion, LP)
         uncovered = np.zeros((len(Cv), self.nz), dtype=bool)
@@ -360,10 +376,12 @@ class _FingerGrower:
     @staticmethod
     def _new_neighbors(graph: sp.csr_matrix, zs: np.ndarray, visited: np.ndarray) -> np.ndarray:
         """Unvisited mesh neighbours of ``zs``, ascending; marks them visited."""
-        if len(zs) == 0:
-            return np.zeros(0, dtype=np.int64)
         ptr, idx = graph.indptr, graph.indices
-        nb = np.concatenate([idx[ptr[z] : ptr[z + 1]] for z in zs.tolist()])
+        lens = ptr[zs + 1] - ptr[zs]
+        if lens.sum() == 0:
+            return np.zeros(0, dtype=np.int64)
+        starts = np.repeat(ptr[zs] - np.cumsum(lens) + lens, lens)
+        nb = idx[starts + np.arange(lens.sum())]
         nb = np.unique(nb[~visited[nb]]).astype(np.int64)
         visited[nb] = True
         return nb
@@ -434,11 +452,13 @@ class Regions:
             "timings": dict(self.timings),
         }
 
-    def verify_family(self, n: int = 100, seed: int = 0, solver: str | None = None) -> Any:
+    def verify_family(
+        self, n: int = 100, seed: int = 0, solver: str | None = None, **kwargs: Any
+    ) -> Any:
         """Sample ``n`` family members and certify each by LP (see :mod:`icr_opt.family`)."""
         from .family import verify_family
 
-        return verify_family(self, n, seed=seed, solver=solver)
+        return verify_family(self, n, seed=seed, solver=solver, **kwargs)
 
 
 def grow_regions(

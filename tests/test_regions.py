@@ -93,11 +93,33 @@ def test_every_family_member_holds_the_task(model, inclusion):
     assert rep.min_margin >= -1e-9
 
 
-def test_family_with_patches_holds_the_task():
-    # 40 members, not 200: each builds a 30k-facet hull and LP (about 1 s on 2 cores)
-    res = _regions("beer_can", patch_radius=5.0)
-    rep = res.verify_family(40, seed=2)
-    assert rep.all_held, rep.min_margin
+PATCH_VECTORS = [v for v in reference_vectors() if v["patch_radius"] > 0]
+
+
+@pytest.mark.parametrize("v", PATCH_VECTORS, ids=lambda v: f"{v['model']}-r{v['patch_radius']}")
+def test_every_family_member_holds_the_task_with_patches(v):
+    res = compute_regions(
+        reference_surface(v["model"]), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+        patch_radius=v["patch_radius"], tws_radius=v["tws_radius"],
+    )  # fmt: skip
+    rep = res.verify_family(200, seed=3)
+    assert rep.n == 200 and rep.all_held, (rep.min_margin, rep.as_dict())
+    assert rep.min_margin >= 0
+
+
+def test_staged_family_certificate_is_a_lower_bound_of_the_full_one():
+    # a stage hulls a subset of the member's wrenches, so its margin can only be smaller
+    v = next(v for v in PATCH_VECTORS if v["model"] == "beer_can" and v["patch_radius"] == 5.0)
+    res = compute_regions(
+        reference_surface("beer_can"), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+        patch_radius=5.0, tws_radius=v["tws_radius"],
+    )  # fmt: skip
+    staged = res.verify_family(12, seed=4)
+    full = res.verify_family(12, seed=4, full=True)
+    assert np.array_equal(staged.members, full.members)
+    assert set(full.stages.tolist()) == {3}
+    assert np.all(staged.margins <= full.margins + 1e-9)
+    assert full.all_held
 
 
 @given(st.floats(0.15, 0.9), st.floats(0.15, 0.9))

@@ -1,0 +1,204 @@
+"""Performance against the hull floor (issue 6): every icrcpp reference case, in-process and warm.
+
+For each case of ``vectors.json`` with the ``simple`` test (the icrcpp profile), it times
+
+- the **floor**: scipy's qhull alone on the very wrench set the pipeline hulls (``Qt Qx``, the
+  options the pipeline uses; ``Q0 Qt`` beside it for reference);
+- the **total** of ``compute_regions`` (patches, hull, zones, Algorithm 1), ``simple``;
+- the same with ``exact`` on the fastest correct LP backend (``daqp``, else ``highs``);
+
+and reports medians, ``total / floor``, ``exact / simple`` and whether the regions equal the
+reference vector. Peak memory is measured in fresh subprocesses (``ru_maxrss``): qhull alone
+versus the whole pipeline, each above the same interpreter-plus-imports baseline.
+
+    python -m benchmarks.perf                 # every case, 5 repeats, memory (a few minutes)
+    python -m benchmarks.perf --quick         # point contacts and r = 5, 1 repeat, no memory
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from typing import Any
+
+from ._common import (
+    command_line,
+    log,
+    machine,
+    markdown_table,
+    median,
+    parser,
+    reference_data,
+    warm_up,
+    write_markdown,
+    write_rows,
+)
+
+NAME = "perf"
+
+#: icrcpp's single-threaded end-to-end time on a 2-core machine, as quoted in issue 6 (not
+#: measured here: icrcpp is not built in this project).
+ICRCPP_S = {
+    ("RedCup_5k", 0.005): 0.42,
+    ("RedCup_5k", 0.01): 2.6,
+    ("beer_can", 5.0): 0.25,
+    ("beer_can", 10.0): 2.6,
+    ("sphere", 5.0): 0.87,
+    ("sphere", 10.0): 14.4,
+    ("sphere", 0.0): 0.002,
+}
+
+_MEMORY_SCRIPT = """
+import json, resource, sys
+import numpy as np
+from scipy.spatial import ConvexHull
+from icr_opt.regions import build_prototype, compute_regions
+from icr_opt.surface import Surface
+v = json.loads(sys.argv[2])
+s = Surface.load(sys.argv[1], "icrcpp")
+kw = dict(mu=v["mu"], cone_edges=v["cone_edges"], patch_radius=v["patch_radius"],
+          tws_radius=v["tws_radius"])
+what = sys.argv[3]
+if what == "hull":
+    from icr_opt.contact import compute_patches, primitive_wrenches, wrench_matrix
+    from icr_opt.contact import ContactModel
+    conv = s.conventions
+    model = ContactModel(v["mu"], v["cone_edges"], conv.center_wrench, None)
+    W = primitive_wrenches(s.points, s.normals, s.lam, model)
+    pt = compute_patches(s.graph, s.vertices, v["centers"], v["patch_radius"],
+                         conv.patch_metric, s.valid)
+    G = np.unique(pt.matrix.indices)
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    ConvexHull(wrench_matrix(W, G)[0], qhull_options="Qt Qx")
+elif what == "pipeline":
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    compute_regions(s, v["centers"], inclusion="simple", parallel=False, **kw)
+else:
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"base_mb": base / 1024,
+                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def _peak(model_path: str, vector: dict, what: str) -> dict[str, float]:
+    out = subprocess.run(
+        [sys.executable, "-c", _MEMORY_SCRIPT, model_path, json.dumps(vector), what],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = parser(NAME, __doc__)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--no-memory", action="store_true", help="skip the subprocess memory runs")
+    a = ap.parse_args(argv)
+    repeats = 1 if a.quick else a.repeats
+    memory = not (a.quick or a.no_memory)
+
+    from scipy.spatial import ConvexHull
+
+    from icr_opt.backends import available
+    from icr_opt.regions import compute_regions
+    from icr_opt.surface import Surface
+
+    data = reference_data()
+    vectors = json.loads((data / "vectors.json").read_text())["vectors"]
+    cases = [v for v in vectors if v["inclusion"] == "simple"]
+    if a.quick:
+        cases = [v for v in cases if v["patch_radius"] in (0.0, 5.0, 0.005)][:3]
+    lp = "daqp" if "daqp" in available("lp") else "highs"
+    log(f"warm-up (numba kernels) {warm_up():.1f} s")
+    surfaces: dict[str, Surface] = {}
+    rows: list[dict[str, Any]] = []
+    for v in cases:
+        model = v["model"]
+        if model not in surfaces:
+            surfaces[model] = Surface.load(data / f"{model}.obj", "icrcpp")
+        surf = surfaces[model]
+        kw = dict(
+            mu=v["mu"], cone_edges=v["cone_edges"], patch_radius=v["patch_radius"],
+            tws_radius=v["tws_radius"],
+        )  # fmt: skip
+        t_simple, t_exact, t_floor, t_q0 = [], [], [], []
+        phases: dict[str, list[float]] = {}
+        res = None
+        for _ in range(repeats):
+            t = time.perf_counter()
+            res = compute_regions(surf, v["centers"], inclusion="simple", **kw)
+            t_simple.append(time.perf_counter() - t)
+            for k, x in res.timings.items():
+                phases.setdefault(k, []).append(x)
+            Wg = res.prototype.gws.W
+            t = time.perf_counter()
+            ConvexHull(Wg, qhull_options="Qt Qx")
+            t_floor.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            ConvexHull(Wg, qhull_options="Q0 Qt")
+            t_q0.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            ex = compute_regions(surf, v["centers"], inclusion="exact", solver=lp, **kw)
+            t_exact.append(time.perf_counter() - t)
+        assert res is not None
+        row: dict[str, Any] = {
+            "model": model,
+            "r": v["patch_radius"],
+            "wrenches": len(res.prototype.gws.W),
+            "facets": res.prototype.gws.n_simplices,
+            "floor_s": median(t_floor),
+            "floor_q0_s": median(t_q0),
+            "total_s": median(t_simple),
+            "ratio": median(t_simple) / median(t_floor),
+            **{f"{k}": median(x) for k, x in phases.items() if k != "total_s"},
+            "exact_s": median(t_exact),
+            "exact_solver": lp,
+            "exact_over_simple": median(t_exact) / median(t_simple),
+            "lps": sum(s.solved for s in ex.stats),
+            "regions_match": [list(map(int, r)) for r in res.regions] == v["regions"],
+            "icrcpp_s": ICRCPP_S.get((model, v["patch_radius"])),
+            "repeats": repeats,
+        }
+        if row["icrcpp_s"]:
+            row["vs_icrcpp"] = row["total_s"] / row["icrcpp_s"]
+        if memory:
+            path = str(data / f"{model}.obj")
+            base = _peak(path, v, "base")["peak_mb"]
+            row["qhull_peak_mb"] = _peak(path, v, "hull")["peak_mb"] - base
+            row["pipeline_peak_mb"] = _peak(path, v, "pipeline")["peak_mb"] - base
+            row["memory_ratio"] = row["pipeline_peak_mb"] / max(row["qhull_peak_mb"], 1e-9)
+        log(
+            f"{model} r={v['patch_radius']}: total {row['total_s']:.3f} s, floor "
+            f"{row['floor_s']:.3f} s, ratio {row['ratio']:.2f}, exact/simple "
+            f"{row['exact_over_simple']:.2f}, match {row['regions_match']}"
+        )
+        rows.append(row)
+
+    cmd = command_line(NAME, argv)
+    write_rows(a.out, NAME, rows, {"machine": machine(), "command": cmd})
+    cols: list[Any] = [
+        ("model", "case"), ("r", "r"), ("facets", "GWS facets"), ("total_s", "total s", ".3f"),
+        ("floor_s", "qhull floor s", ".3f"), ("ratio", "total / floor", ".2f"),
+        ("regions_s", "Alg. 1 s", ".3f"), ("exact_over_simple", "exact / simple", ".2f"),
+        ("icrcpp_s", "icrcpp s (issue 6)"), ("regions_match", "regions = reference"),
+    ]  # fmt: skip
+    if memory:
+        cols += [
+            ("qhull_peak_mb", "qhull peak MiB", ".0f"),
+            ("pipeline_peak_mb", "pipeline peak MiB", ".0f"),
+            ("memory_ratio", "memory ratio", ".2f"),
+        ]
+    table = markdown_table(rows, cols)
+    path = write_markdown(
+        a.out, NAME, "Patch-ICR pipeline against the qhull floor", cmd,
+        [f"Medians of {repeats} in-process warm runs; `exact` on `{lp}`.", table],
+    )  # fmt: skip
+    print(path.read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
