@@ -64,6 +64,7 @@ def run(
     alpha: float = 0.56,
 ) -> list[dict[str, Any]]:
     from icr_opt.datasets import load_surface
+    from icr_opt.exceptions import ICRError
     from icr_opt.regions import compute_regions
 
     C.warm_up()
@@ -72,10 +73,16 @@ def run(
     rows = []
     for g, centers in enumerate(grasps):
         for r in radii:
-            res, wall = C.timed(
-                compute_regions, surf, centers, mu=mu, alpha=alpha, patch_radius=r,
-                inclusion=inclusion, parallel=False,
-            )  # fmt: skip
+            try:
+                res, wall = C.timed(
+                    compute_regions, surf, centers, mu=mu, alpha=alpha, patch_radius=r,
+                    inclusion=inclusion, parallel=False,
+                )  # fmt: skip
+            except ICRError as exc:  # recorded, not fatal: one refused grasp keeps the others
+                rows.append(dict(grasp=g, centers=" ".join(str(int(c)) for c in centers),
+                                 r_mm=r, inclusion=inclusion, error=f"{type(exc).__name__}: {exc}"))  # fmt: skip
+                C.log(f"grasp {g} r={r:g}: refused: {exc}")
+                continue
             p = res.prototype
             t = res.timings
             row: dict[str, Any] = {
@@ -93,6 +100,7 @@ def run(
                 "wall_s": wall,
                 "qhull_s": qhull_floor(p.gws.W),
                 "peak_mb": math.nan,
+                "error": "",
             }
             if memory and g == 0:
                 with C.peak_memory() as pm:
@@ -114,8 +122,11 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Medians over the grasps, per radius."""
     out = []
     for r in sorted({row["r_mm"] for row in rows}):
-        sel = [row for row in rows if row["r_mm"] == r]
-        s: dict[str, Any] = {"r_mm": r, "grasps": len(sel)}
+        sel = [row for row in rows if row["r_mm"] == r and not row["error"]]
+        refused = sum(1 for row in rows if row["r_mm"] == r and row["error"])
+        s: dict[str, Any] = {"r_mm": r, "grasps": len(sel), "refused": refused}
+        if not sel:
+            continue
         for k in ("G", "wrenches", "facets", *PHASES, "total_s", "qhull_s"):
             s[k] = C.median(row[k] for row in sel)
         s["hull_over_qhull"] = s["hull_s"] / s["qhull_s"] if s["qhull_s"] > 0 else math.nan
@@ -127,6 +138,7 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def power_law(rows: list[dict[str, Any]], key: str) -> float:
     """Least-squares exponent k of ``time ~ |G|^k`` over the runs (NaN when too few)."""
+    rows = ok_rows(rows)
     x = np.array([row["G"] for row in rows], float)
     y = np.array([row[key] for row in rows], float)
     ok = (x > 0) & (y > 0)
@@ -135,12 +147,18 @@ def power_law(rows: list[dict[str, Any]], key: str) -> float:
     return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
 
 
+def ok_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The runs that the library did not refuse."""
+    return [row for row in rows if not row["error"]]
+
+
 def plot(rows: list[dict[str, Any]], path: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    rows = ok_rows(rows)
     G = np.array([row["G"] for row in rows])
     order = np.argsort(G, kind="stable")
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
@@ -177,6 +195,7 @@ def report(rows: list[dict[str, Any]], command: str, out: Path) -> str:
         summary,
         [
             ("r_mm", "r mm", "g"),
+            ("grasps", "grasps"),
             ("G", "\\|G\\|", ".0f"),
             ("wrenches", "wrenches", ".0f"),
             ("facets", "facets", ".0f"),
@@ -193,12 +212,22 @@ def report(rows: list[dict[str, Any]], command: str, out: Path) -> str:
     k_total, k_hull = power_law(rows, "total_s"), power_law(rows, "hull_s")
     k_reg = power_law(rows, "regions_s")
     n_g = len({row["grasp"] for row in rows})
+    refused = [row for row in rows if row["error"]]
     text = (
-        f"Medians over {n_g} grasps per radius (inclusion `{rows[0]['inclusion']}`, one run "
+        f"Medians over the {n_g} grasps per radius (inclusion `{rows[0]['inclusion']}`, one run "
         f"each, fingers grown serially). Fitted exponents of time ~ \\|G\\|^k: total "
         f"{k_total:.2f}, hull {k_hull:.2f}, regions {k_reg:.2f}. Process max RSS "
         f"{C.max_rss_mb():.0f} MiB."
     )
+    if refused:
+        text += (
+            f" {len(refused)} runs were refused by the library (left out of the medians): "
+            + "; ".join(
+                f"grasp {row['grasp']} at r = {row['r_mm']:g} mm ({row['error']})"
+                for row in refused
+            )
+            + "."
+        )
     C.write_markdown(
         out, NAME, "ICR time against grasp size (paper Fig. 8)", command,
         [table, text, f"![Fig. 8]({NAME}.png)"],
