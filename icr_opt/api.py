@@ -7,8 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .contact import ContactModel, compute_patches, primitive_wrenches, wrench_matrix
-from .hull import compute_wrench_space
+from .grasp import grasp_spaces
 from .surface import Surface
 
 __all__ = ["grasp_quality"]
@@ -25,6 +24,7 @@ def grasp_quality(
     object_name: str | None = None,
     scale: float = 1.0,
     crosscheck: bool = True,
+    max_facets: int | None = None,
 ) -> dict[str, Any]:
     """Quality of a (patch) grasp: the ``prototype``, ``gws``, ``conventions`` and ``parameters``
     keys of the contract's JSON, plus the LP cross-check report.
@@ -32,20 +32,14 @@ def grasp_quality(
     A grasp that is not force closure is an answer (``force_closure: false``, radius 0).
     """
     from .backends import DEFAULT_LP
-    from .exceptions import InputError
     from .quality import crosscheck_hull, force_closure_lp, inscribed_ball
 
-    I = surface.check_indices(centers)
-    if len(np.unique(I)) != len(I):
-        raise InputError("a centre is given more than once")
+    g = grasp_spaces(
+        surface, centers, mu=mu, cone_edges=cone_edges, patch_radius=patch_radius,
+        max_facets=max_facets,
+    )  # fmt: skip
+    I, pt, G, gws_I, gws = g.centers, g.patches, g.grasp, g.gws_I, g.gws
     conv = surface.conventions
-    model = ContactModel(mu, cone_edges, conv.center_wrench)
-    W = primitive_wrenches(surface.points, surface.normals, surface.lam, model)
-    pt = compute_patches(surface.graph, surface.vertices, I, patch_radius, conv.patch_metric,
-                         surface.valid)  # fmt: skip
-    G = np.unique(pt.matrix.indices)
-    gws_I = compute_wrench_space(*wrench_matrix(W, I))
-    gws = gws_I if patch_radius == 0 else compute_wrench_space(*wrench_matrix(W, G))
     solver = solver or DEFAULT_LP
     ball = inscribed_ball(gws, solver)
     fc = force_closure_lp(gws.W, solver)

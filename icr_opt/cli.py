@@ -138,6 +138,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sample N family members and certify each by LP")  # fmt: skip
     r.add_argument("--seed", type=int, default=0, help="seed of --verify sampling")
     r.add_argument("--no-parallel", action="store_true", help="grow fingers one after another")
+    r.add_argument(
+        "--fallback-solver", default=None, metavar="NAME",
+        help="backend that retries the LPs/SOCPs the solver gives no answer for",
+    )  # fmt: skip
 
     sub.add_parser(
         "backends", help="list the solver backends and the problem kinds each solves",
@@ -211,36 +215,6 @@ def _surface(a: argparse.Namespace) -> Any:
         center_wrench=None if a.center_wrench is None else a.center_wrench == "yes",
     )
     return load_surface(a.mesh, conv, scale=a.scale, fix_normals=a.fix_normals)
-
-
-def _warn_whole_object(surf: Any, patch_sizes: Sequence[int], radius: float) -> None:
-    """A patch radius so large that a patch holds every contact vertex: say so."""
-    n_valid = int(surf.valid.sum())
-    if radius > 0 and patch_sizes and max(patch_sizes) >= n_valid:
-        warnings.warn(
-            f"--patch-radius {radius:g} covers the whole object: a patch holds all {n_valid} "
-            "contact vertices, so every grasp has the same GWS",
-            UserWarning,
-            stacklevel=2,
-        )
-
-
-def _check_hull_ahead(surf: Any, centers: list[int], a: argparse.Namespace) -> None:
-    """``quality``: the size estimate and --max-facets guard before the patch GWS hull."""
-    if a.patch_radius == 0:
-        return
-    import numpy as np
-
-    from .contact import ContactModel, compute_patches
-    from .guard import check_hull_size
-
-    I = surf.check_indices(centers)
-    conv = surf.conventions
-    model = ContactModel(a.mu, a.cone_edges, conv.center_wrench)
-    pt = compute_patches(surf.graph, surf.vertices, I, a.patch_radius, conv.patch_metric,
-                         surf.valid)  # fmt: skip
-    _warn_whole_object(surf, [len(pt[f]) for f in range(len(I))], a.patch_radius)
-    check_hull_size(len(np.unique(pt.matrix.indices)) * model.n_wrenches, a.max_facets)
 
 
 def _centers_for(a: argparse.Namespace, surf: Any) -> list[int]:
@@ -322,11 +296,10 @@ def cmd_quality(a: argparse.Namespace) -> Finish:
     _check_params(a)
     surf = _surface(a)
     centers = _centers_for(a, surf)
-    _check_hull_ahead(surf, centers, a)
     _say(a.quiet, "computing the grasp wrench space hull ...")
     doc = grasp_quality(
         surf, centers, mu=a.mu, cone_edges=a.cone_edges, patch_radius=a.patch_radius,
-        solver=a.solver, object_name=a.mesh, scale=a.scale,
+        solver=a.solver, object_name=a.mesh, scale=a.scale, max_facets=a.max_facets,
     )  # fmt: skip
     _annotate(doc, a, surf)
     return lambda: _print_quality(a, surf, centers, doc)
@@ -371,10 +344,10 @@ def cmd_regions(a: argparse.Namespace) -> Finish:
             alpha=None if a.tws_radius is not None else alpha, tws_radius=a.tws_radius,
             inclusion=a.inclusion, solver=a.solver, parallel=not a.no_parallel,
             progress=progress, object_name=a.mesh, max_facets=a.max_facets,
+            fallback_solver=a.fallback_solver,
         )  # fmt: skip
     finally:
         progress.close()
-    _warn_whole_object(surf, res.patch_sizes, a.patch_radius)
     doc = res.to_json()
     doc["parameters"]["scale"] = a.scale
     if a.verify:

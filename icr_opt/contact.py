@@ -49,12 +49,12 @@ class ContactModel:
     soft_mu: float | None = None
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.mu) and self.mu > 0):
-            raise InputError(f"friction coefficient mu must be > 0, not {self.mu}")
-        if int(self.cone_edges) != self.cone_edges or self.cone_edges < 3:
-            raise InputError(f"the cone needs at least 3 edges (L >= 3), not {self.cone_edges}")
-        if self.soft_mu is not None and not (np.isfinite(self.soft_mu) and self.soft_mu >= 0):
-            raise InputError(f"torsional friction must be >= 0, not {self.soft_mu}")
+        from ._validate import integer, real
+
+        real("the friction coefficient mu", self.mu, minimum=0.0, open_minimum=True)
+        integer("the number of cone edges L", self.cone_edges, minimum=3)
+        if self.soft_mu is not None:
+            real("the torsional friction soft_mu", self.soft_mu, minimum=0.0)
 
     @property
     def n_wrenches(self) -> int:
@@ -248,7 +248,9 @@ def patch_lists(
     if valid is not None:
         lens = np.diff(ptr)
         keep = valid[idx] | (idx == np.repeat(seeds, lens))
-        ptr = np.concatenate([[0], np.cumsum(np.add.reduceat(keep, ptr[:-1]) if len(idx) else lens)])
+        ptr = np.concatenate(
+            [[0], np.cumsum(np.add.reduceat(keep, ptr[:-1]) if len(idx) else lens)]
+        )
         idx = idx[keep]
     return ptr.astype(np.int64), idx
 

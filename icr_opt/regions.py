@@ -22,11 +22,10 @@ from .contact import (
     ContactModel,
     compute_patches,
     patch_lists,
-    primitive_wrenches,
-    wrench_matrix,
 )
-from .exceptions import InputError, NotForceClosure
-from .hull import WrenchSpace, compute_wrench_space
+from .exceptions import InputError
+from .grasp import grasp_spaces
+from .hull import WrenchSpace
 from .inclusion import (
     INCLUSION_TESTS,
     InclusionStats,
@@ -40,7 +39,14 @@ from .task import BallTask, Task, ball_task, check_task_contained
 from .tolerances import tol
 from .zones import SearchZones, compute_search_zones
 
-__all__ = ["Prototype", "Regions", "build_prototype", "grow_regions", "compute_regions"]
+__all__ = [
+    "Prototype",
+    "Regions",
+    "build_prototype",
+    "grow_regions",
+    "compute_regions",
+    "default_solver",
+]
 
 #: ``progress(finger, visited, region_size, done)``; called from worker threads.
 ProgressFn = Callable[[int, int, int, bool], None]
@@ -77,18 +83,6 @@ class Prototype:
         )[0]
 
 
-def _surface_wrenches(surface: Surface, model: ContactModel) -> np.ndarray:
-    """``W`` of every vertex under ``model``, computed once per surface and model (read-only)."""
-    cache = surface.__dict__.setdefault("_wrench_cache", {})
-    key = (model, id(surface.vertices), id(surface.normals), surface.origin.tobytes(), surface.lam)
-    if key not in cache:
-        W = primitive_wrenches(surface.points, surface.normals, surface.lam, model)
-        W.setflags(write=False)
-        cache.clear()
-        cache[key] = W
-    return cache[key]
-
-
 def build_prototype(
     surface: Surface,
     centers: Sequence[int] | np.ndarray,
@@ -115,36 +109,13 @@ def build_prototype(
     TaskNotContained
         The TWS is not inside the patch grasp's GWS.
     """
-    t0 = time.perf_counter()
-    conv = surface.conventions
-    I = surface.check_indices(centers)
-    if len(np.unique(I)) != len(I):
-        dup = [int(v) for v in I if (I == v).sum() > 1][0]
-        raise InputError(f"centre {dup} is given more than once")
-    if not (np.isfinite(patch_radius) and patch_radius >= 0):
-        raise InputError(f"patch radius r must be >= 0, not {patch_radius}")
-    model = ContactModel(
-        mu, cone_edges, conv.center_wrench if center_wrench is None else center_wrench, soft_mu
-    )
-    metric = patch_metric or conv.patch_metric
-    W = _surface_wrenches(surface, model)
-    pt = compute_patches(surface.graph, surface.vertices, I, patch_radius, metric, surface.valid)
-    patches = [pt[f] for f in range(len(I))]
-    grasp = np.unique(pt.matrix.indices)
-    t1 = time.perf_counter()
-    gws_I = compute_wrench_space(*wrench_matrix(W, I))
-    if not gws_I.force_closure:
-        why = (
-            f"its wrenches are flat (rank {gws_I.rank} < 6)"
-            if gws_I.flat
-            else ("the origin is not strictly inside its GWS")
-        )
-        raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
-    if patch_radius != 0:  # say what the hull costs, refuse one over max_facets (guard.py)
-        from .guard import check_hull_size
-
-        check_hull_size(len(grasp) * model.n_wrenches, max_facets)
-    gws = gws_I if patch_radius == 0 else compute_wrench_space(*wrench_matrix(W, grasp))
+    g = grasp_spaces(
+        surface, centers, mu=mu, cone_edges=cone_edges, patch_radius=patch_radius,
+        soft_mu=soft_mu, patch_metric=patch_metric, center_wrench=center_wrench,
+        max_facets=max_facets, require_force_closure=True,
+    )  # fmt: skip
+    I, gws_I, gws = g.centers, g.gws_I, g.gws
+    patches = [g.patches[f] for f in range(len(I))]
     t2 = time.perf_counter()
     if task is None:
         task = ball_task(gws_I.inscribed_radius, alpha, tws_radius)
@@ -153,10 +124,10 @@ def build_prototype(
     margin = check_task_contained(gws.A, gws.b, task, "grasp wrench space")
     zones = compute_search_zones(gws, task, patches)
     t3 = time.perf_counter()
-    timings = {"prepare_s": t1 - t0, "hull_s": t2 - t1, "zones_s": t3 - t2}
+    timings = {**g.timings, "zones_s": t3 - t2}
     return Prototype(
-        surface, model, I, float(patch_radius), metric, W, patches, grasp, gws_I, gws, task,
-        zones, margin, timings,
+        surface, g.model, I, g.patch_radius, g.patch_metric, g.W, patches, g.grasp, gws_I, gws,
+        task, zones, margin, timings,
     )  # fmt: skip
 
 
@@ -461,6 +432,44 @@ class Regions:
         return verify_family(self, n, seed=seed, solver=solver, **kwargs)
 
 
+def default_solver(inclusion: str) -> str | None:
+    """The backend an inclusion test uses when none is named: none for ``simple``, Clarabel for
+    the ``coulomb`` SOCPs, and for the LPs DAQP when it is installed (the fastest backend that
+    the agreement suite accepts on these small dense LPs), else HiGHS."""
+    from .backends import DEFAULT_LP, DEFAULT_SOCP, available
+
+    if inclusion == "simple":
+        return None
+    if inclusion == "coulomb":
+        return DEFAULT_SOCP
+    return "daqp" if "daqp" in available("lp") else DEFAULT_LP
+
+
+def _check_inclusion(
+    inclusion: str, solver: str | None, fallback_solver: str | None, soft_mu: float | None
+) -> tuple[str | None, str | None]:
+    """Validate the test and its backends before any work; return the solver and fallback."""
+    if inclusion not in INCLUSION_TESTS:
+        raise InputError(
+            f"unknown inclusion test {inclusion!r}; use one of {list(INCLUSION_TESTS)}"
+        )
+    if inclusion == "coulomb" and soft_mu:
+        raise InputError("the coulomb test models the plain friction cone; drop the soft finger")
+    if inclusion == "simple":
+        return None, None  # the simple test solves nothing
+    from .backends import get_backend, kinds
+
+    solver = solver or default_solver(inclusion)
+    need = "socp" if inclusion == "coulomb" else "lp"
+    for role, name in (("solver", solver), ("fallback solver", fallback_solver)):
+        if name is None:
+            continue
+        get_backend(name)  # unknown names fail here
+        if need not in kinds(name):
+            raise InputError(f"{role} {name!r} cannot solve {need.upper()}s")
+    return solver, fallback_solver
+
+
 def grow_regions(
     proto: Prototype,
     inclusion: str = "simple",
@@ -476,29 +485,9 @@ def grow_regions(
     ``fallback_solver`` names a backend that retries any LP/SOCP the primary ``solver`` gave
     no answer for (see :func:`compute_regions`); it is checked before any work, like ``solver``.
     """
-    if inclusion not in INCLUSION_TESTS:
-        raise InputError(
-            f"unknown inclusion test {inclusion!r}; use one of {list(INCLUSION_TESTS)}"
-        )
-    if inclusion == "coulomb" and proto.model.soft_mu:
-        raise InputError("the coulomb test models the plain friction cone; drop the soft finger")
-    if inclusion != "simple":
-        from .backends import DEFAULT_LP, DEFAULT_SOCP, get_backend, kinds
-
-        if solver is None:
-            solver = DEFAULT_SOCP if inclusion == "coulomb" else DEFAULT_LP
-        get_backend(solver)  # unknown names fail here, before any work
-        need = "socp" if inclusion == "coulomb" else "lp"
-        if need not in kinds(solver):
-            raise InputError(f"solver {solver!r} cannot solve {need.upper()}s")
-        if fallback_solver is not None:
-            get_backend(fallback_solver)
-            if need not in kinds(fallback_solver):
-                raise InputError(
-                    f"fallback solver {fallback_solver!r} cannot solve {need.upper()}s"
-                )
-    else:
-        fallback_solver = None  # the simple test solves nothing
+    solver, fallback_solver = _check_inclusion(
+        inclusion, solver, fallback_solver, proto.model.soft_mu
+    )
     F = len(proto.centers)
     growers = [
         _FingerGrower(proto, f, inclusion, solver, dict(solver_opts or {}), fallback_solver)
@@ -569,23 +558,19 @@ def compute_regions(
     if alpha is None and tws_radius is None and task is None:
         alpha = 0.5
     t0 = time.perf_counter()
+    used_solver, fallback_solver = _check_inclusion(inclusion, solver, fallback_solver, soft_mu)
     proto = build_prototype(
         surface, centers, mu=mu, cone_edges=cone_edges, patch_radius=patch_radius,
         alpha=alpha, tws_radius=tws_radius, task=task, soft_mu=soft_mu,
         max_facets=max_facets,
     )  # fmt: skip
     regions, tested, stats, dt = grow_regions(
-        proto, inclusion, solver=solver, solver_opts=solver_opts, parallel=parallel,
+        proto, inclusion, solver=used_solver, solver_opts=solver_opts, parallel=parallel,
         progress=progress, fallback_solver=fallback_solver,
     )  # fmt: skip
     timings = dict(proto.timings)
     timings["regions_s"] = dt
     timings["total_s"] = time.perf_counter() - t0
-    used_solver: str | None = solver if inclusion != "simple" else None
-    if inclusion != "simple" and solver is None:
-        from .backends import DEFAULT_LP, DEFAULT_SOCP
-
-        used_solver = DEFAULT_SOCP if inclusion == "coulomb" else DEFAULT_LP
     params: dict[str, Any] = {
         "mu": float(mu),
         "cone_edges": int(cone_edges),
@@ -595,7 +580,7 @@ def compute_regions(
         "inclusion": inclusion,
         "solver": used_solver,
     }
-    if fallback_solver is not None and inclusion != "simple":
+    if fallback_solver is not None:
         params["fallback_solver"] = fallback_solver
     return Regions(
         proto, regions, inclusion, used_solver, params, tested, stats, timings,

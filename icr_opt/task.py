@@ -59,12 +59,14 @@ Task = BallTask | PolytopeTask
 
 def ball_task(d_I: float, alpha: float | None = None, tws_radius: float | None = None) -> BallTask:
     """The ball TWS of the paper: ``rho = alpha d_I`` or an absolute ``tws_radius``."""
-    if tws_radius is not None and tws_radius > 0:
-        return BallTask(float(tws_radius), None)
+    from ._validate import real
+
+    if tws_radius is not None:
+        return BallTask(real("the TWS radius", tws_radius, minimum=0.0, open_minimum=True), None)
     if alpha is None:
-        raise InputError("give alpha or an absolute TWS radius")
-    if not (np.isfinite(alpha) and 0 < alpha <= 1):
-        raise InputError(f"alpha must lie in (0, 1], not {alpha}")
+        raise InputError("give alpha in (0, 1] or an absolute TWS radius > 0")
+    if not (isinstance(alpha, (int, float, np.floating)) and np.isfinite(alpha) and 0 < alpha <= 1):
+        raise InputError(f"alpha must lie in (0, 1], not {alpha!r}")
     return BallTask(float(alpha) * float(d_I), float(alpha))
 
 

@@ -402,10 +402,7 @@ def test_ctrl_c_during_a_huge_hull(command: str, tmp_path: Path) -> None:
     c = ",".join(map(str, tetra_centers(m.vertices)))
     out = tmp_path / "out" / "result.json"
     out.parent.mkdir()
-    last_line = {  # the line that comes just before the hull starts
-        "regions": "5136 wrenches: the hull will have about",
-        "quality": "computing the grasp wrench space hull",
-    }[command]
+    last_line = "5136 wrenches: the hull will have about"  # said just before the hull starts
     rc, rest, took = _interrupt(
         [command, str(mesh), "--centers", c, "--patch-radius", "100", "--json", str(out)],
         last_line, tmp_path,

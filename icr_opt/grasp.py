@@ -1,0 +1,119 @@
+"""A prototype grasp's wrench spaces: the one place that validates centres and builds them.
+
+Both :func:`icr_opt.regions.build_prototype` (Algorithm 1) and :func:`icr_opt.api.grasp_quality`
+(the ``quality`` command) start here: check the centre indices and the contact parameters, form
+the patches (eq. 7) and the grasp (eq. 8), and hull ``GWS_I`` (centre points) and the patch
+grasp's GWS (eq. 6), with the size guard of :mod:`icr_opt.guard` before the big hull.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import real
+from .contact import ContactModel, Patches, compute_patches, primitive_wrenches, wrench_matrix
+from .exceptions import InputError, NotForceClosure
+from .hull import WrenchSpace, compute_wrench_space
+from .surface import Surface
+
+__all__ = ["GraspSpaces", "grasp_spaces", "surface_wrenches"]
+
+
+@dataclass
+class GraspSpaces:
+    """Centres, contact model, patches and the two wrench spaces of a prototype grasp."""
+
+    centers: np.ndarray  # (F,) validated vertex indices
+    model: ContactModel
+    patch_radius: float
+    patch_metric: str
+    W: np.ndarray  # (S, K, 6) primitive wrenches of every vertex
+    patches: Patches
+    grasp: np.ndarray  # the union of the patches, ascending
+    gws_I: WrenchSpace  # centre points only
+    gws: WrenchSpace  # the patch grasp
+    timings: dict[str, float] = field(default_factory=dict)  # prepare_s (patches), hull_s
+
+
+def surface_wrenches(surface: Surface, model: ContactModel) -> np.ndarray:
+    """``W`` of every vertex under ``model``, computed once per surface and model (read-only)."""
+    cache = surface.__dict__.setdefault("_wrench_cache", {})
+    key = (model, id(surface.vertices), id(surface.normals), surface.origin.tobytes(), surface.lam)
+    if key not in cache:
+        W = primitive_wrenches(surface.points, surface.normals, surface.lam, model)
+        W.setflags(write=False)
+        cache.clear()
+        cache[key] = W
+    return cache[key]
+
+
+def grasp_spaces(
+    surface: Surface,
+    centers: Sequence[int] | np.ndarray,
+    *,
+    mu: float = 1.0,
+    cone_edges: int = 8,
+    patch_radius: float = 0.0,
+    soft_mu: float | None = None,
+    patch_metric: str | None = None,
+    center_wrench: bool | None = None,
+    max_facets: int | None = None,
+    require_force_closure: bool = False,
+) -> GraspSpaces:
+    """Validate a prototype grasp and build its patches and wrench spaces.
+
+    Raises
+    ------
+    InputError
+        Bad centres (out of range, duplicated, undefined normal) or parameters.
+    NotForceClosure
+        Only with ``require_force_closure``: ``GWS_I`` is flat or misses the origin (raised
+        before the patch grasp's hull is built).
+    HullTooLarge
+        The patch grasp's hull is estimated above ``max_facets``.
+    """
+    t0 = time.perf_counter()
+    conv = surface.conventions
+    I = surface.check_indices(centers)
+    if len(np.unique(I)) != len(I):
+        dup = [int(v) for v in I if (I == v).sum() > 1][0]
+        raise InputError(f"centre {dup} is given more than once")
+    r = real("the patch radius r", patch_radius, minimum=0.0)
+    model = ContactModel(
+        mu, cone_edges, conv.center_wrench if center_wrench is None else center_wrench, soft_mu
+    )
+    metric = patch_metric or conv.patch_metric
+    W = surface_wrenches(surface, model)
+    pt = compute_patches(surface.graph, surface.vertices, I, r, metric, surface.valid)
+    grasp = np.unique(pt.matrix.indices)
+    n_valid = int(surface.valid.sum())
+    if r > 0 and int(pt.sizes.max()) >= n_valid:
+        warnings.warn(
+            f"patch radius {r:g} covers the whole object: a patch holds all {n_valid} contact "
+            "vertices, so every grasp has the same GWS",
+            UserWarning,
+            stacklevel=3,
+        )
+    t1 = time.perf_counter()
+    gws_I = compute_wrench_space(*wrench_matrix(W, I))
+    if require_force_closure and not gws_I.force_closure:
+        why = (
+            f"its wrenches are flat (affine rank < 6, linear rank {gws_I.rank})"
+            if gws_I.flat
+            else "the origin is not strictly inside its GWS"
+        )
+        raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
+    if r == 0:
+        gws = gws_I
+    else:  # say what the hull costs, refuse one over max_facets (guard.py)
+        from .guard import check_hull_size
+
+        check_hull_size(len(grasp) * model.n_wrenches, max_facets)
+        gws = compute_wrench_space(*wrench_matrix(W, grasp))
+    timings = {"prepare_s": t1 - t0, "hull_s": time.perf_counter() - t1}
+    return GraspSpaces(I, model, r, metric, W, pt, grasp, gws_I, gws, timings)
