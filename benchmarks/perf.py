@@ -9,7 +9,8 @@ For each case of ``vectors.json`` with the ``simple`` test (the icrcpp profile),
 
 and reports medians, ``total / floor``, ``exact / simple`` and whether the regions equal the
 reference vector. Peak memory is measured in fresh subprocesses (``ru_maxrss``): qhull alone
-versus the whole pipeline, each above the same interpreter-plus-imports baseline.
+versus the whole pipeline, each as the rise above the same baseline (imports, surface, compiled
+kernels and the wrench set, set up identically in both).
 
     python -m benchmarks.perf                 # every case, 5 repeats, memory (a few minutes)
     python -m benchmarks.perf --quick         # point contacts and r = 5, 1 repeat, no memory
@@ -58,27 +59,21 @@ from icr_opt.regions import build_prototype, compute_regions
 from icr_opt.surface import Surface
 v = json.loads(sys.argv[2])
 s = Surface.load(sys.argv[1], "icrcpp")
-kw = dict(mu=v["mu"], cone_edges=v["cone_edges"], patch_radius=v["patch_radius"],
-          tws_radius=v["tws_radius"])
-what = sys.argv[3]
-if what == "hull":
-    from icr_opt.contact import compute_patches, primitive_wrenches, wrench_matrix
-    from icr_opt.contact import ContactModel
-    conv = s.conventions
-    model = ContactModel(v["mu"], v["cone_edges"], conv.center_wrench, None)
-    W = primitive_wrenches(s.points, s.normals, s.lam, model)
-    pt = compute_patches(s.graph, s.vertices, v["centers"], v["patch_radius"],
-                         conv.patch_metric, s.valid)
-    G = np.unique(pt.matrix.indices)
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    ConvexHull(wrench_matrix(W, G)[0], qhull_options="Qt Qx")
-elif what == "pipeline":
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    compute_regions(s, v["centers"], inclusion="simple", parallel=False, **kw)
-else:
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"base_mb": base / 1024,
-                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+kw = dict(mu=v["mu"], cone_edges=v["cone_edges"], tws_radius=v["tws_radius"])
+# the same set-up in every mode: imports, the surface, compiled kernels, the wrench set
+compute_regions(s, v["centers"], patch_radius=0.0, parallel=False, **kw)
+W = build_prototype(s, v["centers"], patch_radius=0.0, **kw).W
+from icr_opt.contact import compute_patches, wrench_matrix
+pt = compute_patches(s.graph, s.vertices, v["centers"], v["patch_radius"],
+                     s.conventions.patch_metric, s.valid)
+Wg = wrench_matrix(W, np.unique(pt.matrix.indices))[0]
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+if sys.argv[3] == "hull":
+    ConvexHull(Wg, qhull_options="Qt Qx")
+elif sys.argv[3] == "pipeline":
+    compute_regions(s, v["centers"], patch_radius=v["patch_radius"], parallel=False, **kw)
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"base_mb": base / 1024, "above_base_mb": (peak - base) / 1024}))
 """
 
 
@@ -166,9 +161,8 @@ def main(argv: list[str] | None = None) -> int:
             row["vs_icrcpp"] = row["total_s"] / row["icrcpp_s"]
         if memory:
             path = str(data / f"{model}.obj")
-            base = _peak(path, v, "base")["peak_mb"]
-            row["qhull_peak_mb"] = _peak(path, v, "hull")["peak_mb"] - base
-            row["pipeline_peak_mb"] = _peak(path, v, "pipeline")["peak_mb"] - base
+            row["qhull_peak_mb"] = _peak(path, v, "hull")["above_base_mb"]
+            row["pipeline_peak_mb"] = _peak(path, v, "pipeline")["above_base_mb"]
             row["memory_ratio"] = row["pipeline_peak_mb"] / max(row["qhull_peak_mb"], 1e-9)
         log(
             f"{model} r={v['patch_radius']}: total {row['total_s']:.3f} s, floor "

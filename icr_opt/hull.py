@@ -116,9 +116,12 @@ def _coplanar_groups(eq: np.ndarray, merge_tol: float) -> np.ndarray:
     mix = np.random.default_rng(0x1C4).integers(1, 2**62, size=key.shape[1], dtype=np.int64) | 1
     with np.errstate(over="ignore"):
         h = (key * mix).sum(axis=1)
+    hs = np.sort(h)
+    if not (hs[1:] == hs[:-1]).any():  # all distinct: nothing to merge (the usual case)
+        return np.arange(len(eq))
     _, first, inverse = np.unique(h, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
-    if len(first) < len(eq) and not np.array_equal(key[first][inverse], key):
+    if not np.array_equal(key[first][inverse], key):
         _, inverse = np.unique(key, axis=0, return_inverse=True)
         inverse = inverse.ravel()
     # number groups in order of first appearance, so unmerged facets keep qhull's order
