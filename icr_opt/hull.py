@@ -19,6 +19,9 @@ __all__ = ["WrenchSpace", "compute_wrench_space", "affine_rank", "linear_rank"]
 
 #: qhull options: scipy's default for dimension > 4 ("Qx", and "Qt" is always on).
 QHULL_OPTIONS = "Qx"
+#: Tried in turn when qhull stops with a topology error (QH6271 "wide merge due to dupridge"
+#: happens on nearly coplanar patch wrenches): Q12 allows the wide merge, as qhull suggests.
+RETRY_OPTIONS = ("Qx Q12",)
 
 
 def linear_rank(W: np.ndarray, rel: float = tol.rank_relative) -> int:
@@ -155,10 +158,16 @@ def compute_wrench_space(
 
     if m < 7 or affine_rank(W) < 6:
         return flat()
-    try:
-        hull = ConvexHull(W, qhull_options=qhull_options)
-    except QhullError:
-        # qhull's own precision test can still call a nearly flat set flat
+    hull = None
+    for options in (qhull_options, *RETRY_OPTIONS):
+        try:
+            hull = ConvexHull(W, qhull_options=options)
+            break
+        except QhullError:
+            # a "dupridge" topology error on a full-rank set: retry with qhull's advice (Q12);
+            # if that fails too, qhull's own precision test calls the set flat
+            continue
+    if hull is None:
         return flat()
     eq = hull.equations
     eq = eq / np.linalg.norm(eq[:, :6], axis=1)[:, None]

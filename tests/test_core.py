@@ -194,3 +194,17 @@ def test_warning_free_import():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         import icr_opt  # noqa: F401
+
+
+def test_qhull_topology_error_is_retried_not_called_flat():
+    # this cup grasp's r = 6 mm wrench set (608 wrenches, rank 6) makes qhull stop with QH6271
+    # "wide merge due to dupridge" under Qx; the retry with Q12 gives the full hull
+    from icr_opt.datasets import load_surface
+    from icr_opt.grasp import grasp_spaces
+
+    g = grasp_spaces(
+        load_surface("builtin:cup"), [1909, 2775, 1951, 1206], mu=1.0, cone_edges=8,
+        patch_radius=6.0,
+    )  # fmt: skip
+    assert g.gws.rank == 6 and not g.gws.flat
+    assert g.gws.n_facets > 50_000 and g.gws.force_closure
