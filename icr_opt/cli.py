@@ -372,8 +372,10 @@ def _print_regions(a: argparse.Namespace, res: Any, doc: dict) -> int:
           f"{sum(res.sizes):>7}   ({doc['timings']['total_s']:.2f} s)", file=out)  # fmt: skip
     if a.verify:
         fam = doc["family"]
+        by = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in fam.get("certified_by", {}).items())
         print(f"family: {fam['held']} of {fam['sampled']} sampled members hold the task "
-              f"(smallest margin {fam['min_margin']:.3g})", file=out)  # fmt: skip
+              f"(smallest margin {fam['min_margin']:.3g}; certified by {by})",
+              file=out)  # fmt: skip
     _emit_json(a.json, doc)
     return 0
 
