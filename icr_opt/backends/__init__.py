@@ -308,6 +308,13 @@ def kinds(name: str) -> tuple[str, ...]:
     return get_backend(name).kinds
 
 
+def _chosen(problem: Any, backend: str | None) -> Backend:
+    """The named backend, or the default one for the problem's kind."""
+    if backend is None:
+        backend = DEFAULT_SOCP if problem_kind(problem) == "socp" else DEFAULT_LP
+    return get_backend(backend)
+
+
 def solve(problem: LinearProgram, backend: str | None = None, **kwargs: Any) -> Solution:
     """Solve an LP or SOCP with the named backend.
 
@@ -334,10 +341,7 @@ def solve(problem: LinearProgram, backend: str | None = None, **kwargs: Any) -> 
     BackendError
         If the solver crashes (:func:`try_solve` returns an ``"error"`` Solution instead).
     """
-    kind = problem_kind(problem)
-    if backend is None:
-        backend = DEFAULT_SOCP if kind == "socp" else DEFAULT_LP
-    return get_backend(backend).solve(problem, **kwargs)
+    return _chosen(problem, backend).solve(problem, **kwargs)
 
 
 def try_solve(problem: LinearProgram, backend: str | None = None, **kwargs: Any) -> Solution:
@@ -355,11 +359,8 @@ def try_solve(problem: LinearProgram, backend: str | None = None, **kwargs: Any)
     ProblemError
         If the backend cannot solve this kind of problem, or ``time_limit`` is not positive.
     """
-    kind = problem_kind(problem)
-    if backend is None:
-        backend = DEFAULT_SOCP if kind == "socp" else DEFAULT_LP
-    chosen = get_backend(backend)
-    if kind not in chosen.kinds:
+    chosen = _chosen(problem, backend)
+    if problem_kind(problem) not in chosen.kinds:
         chosen.solve(problem, **kwargs)  # raises the ProblemError that names the capable ones
     _time_limit(kwargs.get("time_limit"))
     start = time.perf_counter()
