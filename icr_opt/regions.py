@@ -157,6 +157,7 @@ class _FingerGrower:
         self.solver = solver
         self.solver_opts = solver_opts
         self.fallback_solver = fallback_solver
+        self.polygon_lp = default_solver("exact")  # the LP before each Coulomb SOCP
         # the primary's options are its own; the fallback only shares the time limit
         self.fallback_opts = {k: v for k, v in solver_opts.items() if k == "time_limit"}
         self.zsel = proto.zones.of_finger(f)
@@ -201,19 +202,23 @@ class _FingerGrower:
             self.n_rows = need
         return self.row_of[pts]
 
-    def _solve(self, problem: Any) -> bool:
+    def _solve(self, problem: Any, backend: str | None = None) -> bool:
         """Filled iff the solver finds the LP/SOCP feasible; faults never read as infeasible.
 
         A backend that raises comes back as an ``error`` status (``try_solve``). Without an
         answer (neither optimal nor infeasible) the problem is retried on the fallback backend
         when one is named; if that gives no answer either, it counts in ``stats.unsolved`` and
-        as not filled, which can only make the region smaller.
+        as not filled, which can only make the region smaller. ``backend`` replaces the primary
+        (with only its ``time_limit``): the polygon LP that precedes a Coulomb SOCP.
         """
         from .backends import try_solve
 
         by = self.stats.by_status
         t = time.perf_counter()
-        sol = try_solve(problem, backend=self.solver, **self.solver_opts)
+        if backend is None:
+            sol = try_solve(problem, backend=self.solver, **self.solver_opts)
+        else:
+            sol = try_solve(problem, backend=backend, **self.fallback_opts)
         self.stats.solved += 1
         by[sol.status.value] = by.get(sol.status.value, 0) + 1
         if sol.status not in ("optimal", "infeasible") and self.fallback_solver is not None:
@@ -238,13 +243,20 @@ class _FingerGrower:
             Az, rz = self.p.zones.constraints(int(self.zsel[u]))
             filled = False
             if self.inclusion == "coulomb":
+                # The L-gon is inscribed in the disc, so (i) the disc's support is at least the
+                # cone edges' best value, and (ii) a feasible polygon LP settles the SOCP. Both
+                # keep exact within coulomb under rounding and solver tolerances, and (ii)
+                # replaces most SOCPs by a much cheaper LP.
                 surf = self.p.surface
                 c = Az @ wrench_map(surf.points[s], surf.lam)
                 sup = coulomb_support(
                     c, surf.normals[s], self.p.model.mu, self.p.model.center_wrench
                 )
+                sup = np.maximum(sup, (Az @ self.p.W[s].T).max(axis=1))
                 if np.any(sup - rz < tol.zone_slack):
                     self.stats.necessary += 1
+                elif self._solve(build_inclusion_lp(self.p.W[s], Az, rz), self.polygon_lp):
+                    filled = True
                 else:
                     prob = build_coulomb_socp(
                         surf.points[s], surf.normals[s], surf.lam, self.p.model.mu,

@@ -24,7 +24,7 @@ uniform scaling, r scaled alike, simple with patches     6         1 scale facto
 rotations: Jaccard index >= ROTATION_JACCARD_BOUND       8         1 rotation
 rotations: median Jaccard >= ROTATION_MEDIAN_BOUND       (24)      seeded, not hypothesis
 alpha shrinks -> regions grow (exact, with patches)      5         2 alphas
-simple ⊆ exact ⊆ exact-patch (with patches)              4         3 tests
+simple ⊆ exact ⊆ exact-patch, exact ⊆ coulomb (patches)   4         4 tests
 r below the shortest edge == point contacts              5         simple + exact
 every sampled family member holds the task (patches)     3         12 members
 backends agree on random LPs (highs, clarabel, daqp)     25        1 LP + 1 infeasible LP
@@ -254,7 +254,8 @@ def test_simple_within_exact_within_exact_patch(obj, gseed) -> None:
     simple = regions(s, I, **kw)
     exact = regions(s, I, inclusion="exact", **kw)
     patch = regions(s, I, inclusion="exact-patch", **kw)
-    assert subset(simple, exact) and subset(exact, patch)
+    coulomb = regions(s, I, inclusion="coulomb", **kw)
+    assert subset(simple, exact) and subset(exact, patch) and subset(exact, coulomb)
 
 
 @settings(COMMON, max_examples=5, deadline=None)
