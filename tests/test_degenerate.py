@@ -432,7 +432,7 @@ def test_ctrl_c_while_the_fingers_grow_in_worker_threads(tmp_path: Path) -> None
     args = [
         "regions", str(DATA / "beer_can.obj"), "--centers", "2842,3254,4411,5702",
         "--conventions", "icrcpp", "--mu", "0.8", "--cone-edges", "6", "--tws-radius", "0.02",
-        "--patch-radius", "4", "--inclusion", "exact-patch", "--json", str(out),
+        "--patch-radius", "8", "--inclusion", "exact-patch", "--json", str(out),
     ]  # fmt: skip
     rc, rest, took = _interrupt(args, "building the prototype", tmp_path, settle=5.0)
     assert rc == 130, f"the run ended before SIGINT came ({rest}); pick a longer case"
