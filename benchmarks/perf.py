@@ -8,7 +8,8 @@ For each case of ``vectors.json`` with the ``simple`` test (the icrcpp profile),
 - the same with ``exact`` on the fastest correct LP backend (``daqp``, else ``highs``);
 
 and reports medians, ``total / floor``, ``exact / simple`` and whether the regions equal the
-reference vector. Peak memory is measured in fresh subprocesses (``ru_maxrss``): qhull alone
+reference vector. Peak memory is measured in fresh subprocesses (Linux ``VmHWM``, reset after
+the set-up through ``/proc/self/clear_refs``): qhull alone
 versus the whole pipeline, each as the rise above the same baseline (imports, surface, compiled
 kernels and the wrench set, set up identically in both).
 
@@ -52,7 +53,7 @@ ICRCPP_S = {
 }
 
 _MEMORY_SCRIPT = """
-import json, resource, sys
+import json, sys
 import numpy as np
 from scipy.spatial import ConvexHull
 from icr_opt.regions import build_prototype, compute_regions
@@ -67,12 +68,18 @@ from icr_opt.contact import compute_patches, wrench_matrix
 pt = compute_patches(s.graph, s.vertices, v["centers"], v["patch_radius"],
                      s.conventions.patch_metric, s.valid)
 Wg = wrench_matrix(W, np.unique(pt.matrix.indices))[0]
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+def status(key):  # kB, from /proc (Linux)
+    for line in open("/proc/self/status"):
+        if line.startswith(key + ":"):
+            return int(line.split()[1])
+with open("/proc/self/clear_refs", "w") as fh:  # reset the high-water mark VmHWM to VmRSS
+    fh.write("5")
+base = status("VmRSS")
 if sys.argv[3] == "hull":
     ConvexHull(Wg, qhull_options="Qt Qx")
 elif sys.argv[3] == "pipeline":
     compute_regions(s, v["centers"], patch_radius=v["patch_radius"], parallel=False, **kw)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+peak = status("VmHWM")
 print(json.dumps({"base_mb": base / 1024, "above_base_mb": (peak - base) / 1024}))
 """
 
