@@ -170,7 +170,8 @@ def main(argv: list[str] | None = None) -> int:
             path = str(data / f"{model}.obj")
             row["qhull_peak_mb"] = _peak(path, v, "hull")["above_base_mb"]
             row["pipeline_peak_mb"] = _peak(path, v, "pipeline")["above_base_mb"]
-            row["memory_ratio"] = row["pipeline_peak_mb"] / max(row["qhull_peak_mb"], 1e-9)
+            q = row["qhull_peak_mb"]  # below 1 MiB (point contacts) a ratio means nothing
+            row["memory_ratio"] = row["pipeline_peak_mb"] / q if q >= 1 else None
         log(
             f"{model} r={v['patch_radius']}: total {row['total_s']:.3f} s, floor "
             f"{row['floor_s']:.3f} s, ratio {row['ratio']:.2f}, exact/simple "

@@ -42,6 +42,7 @@ __all__ = [
     "simple_fill",
     "necessary_fill",
     "build_inclusion_lp",
+    "convex_witness",
     "build_coulomb_socp",
     "coulomb_support",
 ]
@@ -67,6 +68,9 @@ class InclusionStats:
         counts as *not filled*, which can only shrink a region.
     fallback : int
         Problems retried on the fallback backend because the primary gave no answer.
+    witnessed : int
+        LPs settled without a solver: an explicit convex combination of the cone's wrenches
+        (their centroid or the midpoint of two) lies in the zone (:func:`convex_witness`).
     solve_s : float
         Seconds spent in solver calls.
     by_status : dict
@@ -79,12 +83,16 @@ class InclusionStats:
     feasible: int = 0
     unsolved: int = 0
     fallback: int = 0
+    witnessed: int = 0
     solve_s: float = 0.0
     by_status: dict[str, int] = field(default_factory=dict)
 
     def merge(self, other: InclusionStats) -> None:
         """Add ``other``'s counts into this one."""
-        for k in ("simple", "necessary", "solved", "feasible", "unsolved", "fallback", "solve_s"):
+        for k in (
+            "simple", "necessary", "solved", "feasible", "unsolved", "fallback", "witnessed",
+            "solve_s",
+        ):  # fmt: skip
             setattr(self, k, getattr(self, k) + getattr(other, k))
         for k, v in other.by_status.items():
             self.by_status[k] = self.by_status.get(k, 0) + v
@@ -181,6 +189,20 @@ def necessary_fill(
         bad = np.add.reduceat((~ok).astype(np.int32), indptr[:-1][has], axis=0)  # (nhas, B)
         out[:, has] = (bad == 0).T
     return out
+
+
+def convex_witness(Ws: np.ndarray, Az: np.ndarray, rho_z: np.ndarray) -> bool:
+    """A cheap sufficient test of Proposition 1: the centroid of ``Ws`` or the midpoint of two of
+    its rows lies in the zone ``A_z w >= rho_z``. True proves ``conv(Ws)`` meets the zone (it
+    names a point of both), so the LP is not needed; False says nothing."""
+    K = len(Ws)
+    i, j = np.triu_indices(K, 1)
+    lam = np.zeros((K, 1 + len(i)))
+    lam[:, 0] = 1.0 / K
+    lam[i, 1 + np.arange(len(i))] = 0.5
+    lam[j, 1 + np.arange(len(i))] = 0.5
+    V = Az @ (Ws.T @ lam) - rho_z[:, None]
+    return bool((V >= 0).all(axis=0).any())
 
 
 def build_inclusion_lp(

@@ -31,6 +31,7 @@ from .inclusion import (
     InclusionStats,
     build_coulomb_socp,
     build_inclusion_lp,
+    convex_witness,
     coulomb_support,
     wrench_map,
 )
@@ -255,7 +256,7 @@ class _FingerGrower:
                 sup = np.maximum(sup, (Az @ self.p.W[s].T).max(axis=1))
                 if np.any(sup - rz < tol.zone_slack):
                     self.stats.necessary += 1
-                elif self._solve(build_inclusion_lp(self.p.W[s], Az, rz), self.polygon_lp):
+                elif self._polygon_fills(s, Az, rz, self.polygon_lp):
                     filled = True
                 else:
                     prob = build_coulomb_socp(
@@ -264,9 +265,18 @@ class _FingerGrower:
                     )  # fmt: skip
                     filled = self._solve(prob)
             else:
-                filled = self._solve(build_inclusion_lp(self.p.W[s], Az, rz))
+                filled = self._polygon_fills(s, Az, rz)
             self.code[row, u] = LP_FILLS if filled else LP_MISSES
         return bool(self.code[row, u] >= LP_FILLS)
+
+    def _polygon_fills(
+        self, s: int, Az: np.ndarray, rz: np.ndarray, backend: str | None = None
+    ) -> bool:
+        """Proposition 1 for point ``s``: a convex-combination witness, else the LP."""
+        if convex_witness(self.p.W[s], Az, rz):
+            self.stats.witnessed += 1
+            return True
+        return self._solve(build_inclusion_lp(self.p.W[s], Az, rz), backend)
 
     def _patch_fills(self, P: np.ndarray, u: int) -> bool:
         """``conv(W[P])`` meets zone ``u`` (exact-patch)."""
