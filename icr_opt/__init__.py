@@ -25,6 +25,7 @@ from typing import Any
 from .exceptions import (
     BackendError,
     BackendNotFound,
+    HullTooLarge,
     ICRError,
     InputError,
     MeshError,
@@ -72,6 +73,7 @@ __all__ = [
     "BackendError",
     "NotForceClosure",
     "TaskNotContained",
+    "HullTooLarge",
     *sorted(_LAZY),
 ]
 
