@@ -48,10 +48,22 @@ def cup_grasps(n: int) -> list[np.ndarray]:
 
 
 def qhull_floor(W: np.ndarray, repeats: int = 1) -> float:
-    """qhull alone on the wrench set (the least any hull-based method must spend)."""
-    from scipy.spatial import ConvexHull
+    """qhull alone on the wrench set (the least any hull-based method must spend), with the
+    options the pipeline ends up using: ``Qt Qx``, or the retry options after a topology error
+    (:data:`icr_opt.hull.RETRY_OPTIONS`), whose failed attempt is part of the floor too."""
+    from scipy.spatial import ConvexHull, QhullError
 
-    return C.best_of(repeats, ConvexHull, W, qhull_options="Qt Qx")[1]
+    from icr_opt.hull import QHULL_OPTIONS, RETRY_OPTIONS
+
+    def hull() -> None:
+        for options in (QHULL_OPTIONS, *RETRY_OPTIONS):
+            try:
+                ConvexHull(W, qhull_options=f"Qt {options}")
+                return
+            except QhullError:
+                continue
+
+    return C.best_of(repeats, hull)[1]
 
 
 def run(
