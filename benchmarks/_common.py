@@ -163,6 +163,8 @@ def machine() -> dict[str, Any]:
         "cpus": os.cpu_count(),
         "system": f"{platform.system()} {platform.release()}",
         "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "platform": platform.platform(),
+        "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
     }
 
 

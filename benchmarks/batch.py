@@ -19,11 +19,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import sys
 import time
 from pathlib import Path
+
+from ._common import machine
 
 HERE = Path(__file__).resolve().parent
 DATA = Path(os.environ.get("ICR_REFERENCE_DATA", HERE.parent / "tests" / "data" / "icrcpp"))
@@ -127,12 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         "jobs_cpu_s": {"1": job_cpu[1], str(a.processes): job_cpu[a.processes]},
         "target": 1.7,
         "regions_identical": same,
-        "machine": {
-            "cpus": os.cpu_count(),
-            "platform": platform.platform(),
-            "python": platform.python_version(),
-            "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        },
+        "machine": machine(),
     }
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

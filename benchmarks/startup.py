@@ -13,13 +13,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from ._common import machine
 
 HERE = Path(__file__).resolve().parent
 
@@ -89,12 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     doc = {
         "benchmark": "startup",
         "rows": rows,
-        "machine": {
-            "cpus": os.cpu_count(),
-            "platform": platform.platform(),
-            "python": platform.python_version(),
-            "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        },
+        "machine": machine(),
     }
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
