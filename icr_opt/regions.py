@@ -49,6 +49,10 @@ __all__ = [
     "default_solver",
 ]
 
+#: Fingers grow in threads by default only when the GWS has at least this many facets (below
+#: it, starting the threads costs more than the growth).
+PARALLEL_FACETS = 5000
+
 #: ``progress(finger, visited, region_size, done)``; called from worker threads.
 ProgressFn = Callable[[int, int, int, bool], None]
 
@@ -515,8 +519,8 @@ def grow_regions(
         _FingerGrower(proto, f, inclusion, solver, dict(solver_opts or {}), fallback_solver)
         for f in range(F)
     ]
-    if parallel is None:
-        parallel = (os.cpu_count() or 1) > 1 and F > 1
+    if parallel is None:  # threads pay only when there is work: not for point-contact GWSs
+        parallel = (os.cpu_count() or 1) > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
     t = time.perf_counter()
     if parallel:
         with ThreadPoolExecutor(max_workers=min(F, os.cpu_count() or 1)) as ex:
@@ -569,7 +573,8 @@ def compute_regions(
         Passed unchanged to ``solver``; ``time_limit`` (seconds) caps every single solve, and a
         solve past it is reported as ``"time_limit"`` (:func:`icr_opt.backends.solve`).
     parallel : bool
-        Grow fingers in threads (default: when there is more than one CPU).
+        Grow fingers in threads (default: with more than one CPU and a GWS of at least
+        :data:`PARALLEL_FACETS` facets). The regions are the same either way.
     fallback_solver : str, optional
         Backend that retries, with only ``time_limit`` from ``solver_opts``, every problem the
         primary ``solver`` gave no answer for (an error, a raised exception, an iteration or time
