@@ -302,12 +302,3 @@ def build_coulomb_socp(
         ub=np.array([np.inf, np.inf, 1.0]),
         cones=[cone],
     )
-
-
-def patch_wrenches(W: np.ndarray, patch: np.ndarray) -> np.ndarray:
-    """All primitive wrenches of a patch, ``(|P| K, 6)``."""
-    return W[patch].reshape(-1, 6)
-
-
-def zone_matrix(zones: SearchZones, zsel: np.ndarray) -> sp.csr_matrix:
-    return zones.facets[zsel]

@@ -1,0 +1,56 @@
+"""The compiled kernels against independent numpy implementations of the same tests."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import reference_surface, reference_vectors, requires_reference
+
+from icr_opt._kernels import FILLS, LP_NECESSARY, MISSES, NEEDS_LP, SIMPLE, eval_pair
+from icr_opt.contact import _euclidean_patch, patch_lists
+from icr_opt.inclusion import necessary_fill, simple_fill
+from icr_opt.regions import _FingerGrower, build_prototype
+
+pytestmark = requires_reference
+
+
+def _vector(model: str, r: float) -> dict:
+    return next(
+        v for v in reference_vectors()
+        if v["model"] == model and v["patch_radius"] == r and v["inclusion"] == "simple"
+    )  # fmt: skip
+
+
+def test_compiled_euclidean_patches_equal_the_python_bfs():
+    s = reference_surface("RedCup_5k")
+    seeds = np.random.default_rng(0).choice(s.n_vertices, 60, replace=False)
+    ptr, idx = patch_lists(s.graph, s.vertices, seeds, 0.01, "euclidean")
+    for k, z in enumerate(seeds):
+        assert (
+            idx[ptr[k] : ptr[k + 1]].tolist()
+            == _euclidean_patch(s.graph, s.vertices, int(z), 0.01).tolist()
+        )
+
+
+def test_pair_codes_equal_the_vectorised_simple_and_necessary_tests():
+    v = _vector("beer_can", 5.0)
+    p = build_prototype(
+        reference_surface("beer_can"), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+        patch_radius=5.0, tws_radius=v["tws_radius"],
+    )  # fmt: skip
+    g = _FingerGrower(p, 0, "exact", "highs", {})
+    rng = np.random.default_rng(1)
+    pts = np.unique(np.concatenate([p.patches[0], rng.choice(len(p.W), 40, replace=False)]))
+    zs = np.arange(g.nz)
+    simple = simple_fill(p.W[pts], p.zones, g.zsel)  # (points, zones)
+    nec = necessary_fill(p.W[pts], p.zones, g.zsel)
+    seen = set()
+    for a, s in enumerate(pts.tolist()):
+        for u in zs.tolist():
+            args = (g.W, g.ZA, g.Zr, g.zptr, s, u, 0.0)
+            code_simple = eval_pair(*args, SIMPLE)
+            code = eval_pair(*args, LP_NECESSARY)
+            assert (code_simple == FILLS) == simple[a, u]
+            want = FILLS if simple[a, u] else (NEEDS_LP if nec[a, u] else MISSES)
+            assert code == want
+            seen.add(code)
+    assert seen == {FILLS, NEEDS_LP, MISSES}  # every branch was exercised
