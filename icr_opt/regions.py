@@ -75,6 +75,19 @@ class Prototype:
     zones: SearchZones
     margin: float
     timings: dict[str, float] = field(default_factory=dict)
+    _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def facets_by_room(self) -> tuple[np.ndarray, np.ndarray]:
+        """Facets in order of least room ``b_j - rho_j`` first, and each facet's rank in it.
+
+        Computed once and shared by the fingers (each stores its zones' facets in this order).
+        """
+        if "by_room" not in self._cache:
+            by_room = np.argsort(self.gws.b - self.zones.rho, kind="stable")
+            rank = np.empty(len(by_room), dtype=np.int64)
+            rank[by_room] = np.arange(len(by_room))
+            self._cache["by_room"] = (by_room, rank)
+        return self._cache["by_room"]
 
     def patch(self, s: int) -> np.ndarray:
         """``P(s)`` with the prototype's radius and metric (valid vertices only)."""
@@ -167,13 +180,11 @@ class _FingerGrower:
         self.fallback_opts = {k: v for k, v in solver_opts.items() if k == "time_limit"}
         self.zsel = proto.zones.of_finger(f)
         self.nz = len(self.zsel)
-        zones, gws = proto.zones, proto.gws
+        zones = proto.zones
         sub = zones.facets[self.zsel]
         # every zone's facets, tightest first (least room b_j - rho_j), copied contiguously
         nf = len(zones.rho)
-        by_room = np.argsort(gws.b - zones.rho, kind="stable")
-        rank = np.empty(nf, dtype=np.int64)
-        rank[by_room] = np.arange(nf)
+        by_room, rank = proto.facets_by_room()
         zone_of = np.repeat(np.arange(self.nz, dtype=np.int64), np.diff(sub.indptr))
         facet = by_room[np.sort(zone_of * nf + rank[sub.indices]) % nf]
         self.zptr = sub.indptr.astype(np.int64)
