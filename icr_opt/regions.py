@@ -306,11 +306,13 @@ class _FingerGrower:
     def _zone_fills(self, P: np.ndarray, rows: np.ndarray, u: int) -> bool:
         """The LP stage for a zone no point of ``P`` fills by Corollary 1: some point's cone
         (``exact``, ``coulomb``) or the whole patch (``exact-patch``) fills zone ``u``."""
-        from ._kernels import NEEDS_LP
+        from ._kernels import FILLS, NEEDS_LP
 
         if self.inclusion == "exact-patch":
             return self._patch_fills(P, u)
         codes = self.code[rows, u]
+        if (codes >= FILLS).any():  # filled by an LP solved for another candidate of the batch
+            return True
         return any(
             self._lp_fills(int(P[k]), int(rows[k]), u)
             for k in np.flatnonzero(codes == NEEDS_LP).tolist()

@@ -54,3 +54,25 @@ def test_pair_codes_equal_the_vectorised_simple_and_necessary_tests():
             assert code == want
             seen.add(code)
     assert seen == {FILLS, NEEDS_LP, MISSES}  # every branch was exercised
+
+
+def test_batched_candidates_answer_as_one_by_one():
+    # with patches, candidates of one batch share points: a zone an LP fills for one of them
+    # covers it for the others too (a batch once missed that and answered "not filled")
+    v = _vector("beer_can", 5.0)
+    p = build_prototype(
+        reference_surface("beer_can"), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+        patch_radius=5.0, tws_radius=v["tws_radius"],
+    )  # fmt: skip
+    graph = p.surface.graph
+    for inclusion, solver in (("exact", "highs"), ("coulomb", "clarabel")):
+        f = 1
+        region = np.array(v["regions"][f])
+        ring = np.setdiff1d(np.unique(graph[region].indices), region)
+        cand = np.concatenate([region[::4], ring[::3]])
+        batch = _FingerGrower(p, f, inclusion, solver, {}).test(cand)
+        single = [
+            bool(_FingerGrower(p, f, inclusion, solver, {}).test(cand[k : k + 1])[0])
+            for k in range(len(cand))
+        ]
+        assert batch.tolist() == single, inclusion
