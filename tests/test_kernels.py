@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import reference_surface, reference_vectors, requires_reference
 
 from icr_opt._kernels import FILLS, LP_NECESSARY, MISSES, NEEDS_LP, SIMPLE, eval_pair
@@ -20,6 +21,17 @@ def _vector(model: str, r: float) -> dict:
     )  # fmt: skip
 
 
+@pytest.fixture(scope="module")
+def beer_can_r5():
+    """The beer_can r = 5 reference case and its prototype (patches, GWS, zones)."""
+    v = _vector("beer_can", 5.0)
+    p = build_prototype(
+        reference_surface("beer_can"), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+        patch_radius=5.0, tws_radius=v["tws_radius"],
+    )  # fmt: skip
+    return v, p
+
+
 def test_compiled_euclidean_patches_equal_the_python_bfs():
     s = reference_surface("RedCup_5k")
     seeds = np.random.default_rng(0).choice(s.n_vertices, 60, replace=False)
@@ -31,12 +43,8 @@ def test_compiled_euclidean_patches_equal_the_python_bfs():
         )
 
 
-def test_pair_codes_equal_the_vectorised_simple_and_necessary_tests():
-    v = _vector("beer_can", 5.0)
-    p = build_prototype(
-        reference_surface("beer_can"), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
-        patch_radius=5.0, tws_radius=v["tws_radius"],
-    )  # fmt: skip
+def test_pair_codes_equal_the_vectorised_simple_and_necessary_tests(beer_can_r5):
+    v, p = beer_can_r5
     g = _FingerGrower(p, 0, "exact", "highs", {})
     rng = np.random.default_rng(1)
     pts = np.unique(np.concatenate([p.patches[0], rng.choice(len(p.W), 40, replace=False)]))
@@ -56,14 +64,10 @@ def test_pair_codes_equal_the_vectorised_simple_and_necessary_tests():
     assert seen == {FILLS, NEEDS_LP, MISSES}  # every branch was exercised
 
 
-def test_batched_candidates_answer_as_one_by_one():
+def test_batched_candidates_answer_as_one_by_one(beer_can_r5):
     # with patches, candidates of one batch share points: a zone an LP fills for one of them
     # covers it for the others too (a batch once missed that and answered "not filled")
-    v = _vector("beer_can", 5.0)
-    p = build_prototype(
-        reference_surface("beer_can"), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
-        patch_radius=5.0, tws_radius=v["tws_radius"],
-    )  # fmt: skip
+    v, p = beer_can_r5
     graph = p.surface.graph
     for inclusion, solver in (("exact", "highs"), ("coulomb", "clarabel")):
         f = 1
