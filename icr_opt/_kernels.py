@@ -167,3 +167,111 @@ def euclidean_patches(indptr, indices, V, seeds, r):  # type: ignore[no-untyped-
         idx[start : start + tail] = np.sort(queue[:tail])
         ptr[i + 1] = start + tail
     return ptr, idx[: ptr[n]]
+
+
+# -- hull post-processing and finger set-up ------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def normalize_and_hash(eq, merge_tol, mix):  # type: ignore[no-untyped-def]
+    """Scale every facet equation ``eq : (nf, 7)`` in place to a unit normal, and hash each row
+    rounded to ``merge_tol`` (the key of :func:`icr_opt.hull._coplanar_groups`) to one int64.
+
+    The arithmetic is numpy's (``eq / norm`` with the norm summed in row order, ``rint(x /
+    merge_tol)``), so the scaled equations are the same floats. Returns the hashes and whether
+    two of them are equal (only then can two rows share a key).
+    """
+    nf = eq.shape[0]
+    h = np.empty(nf, dtype=np.int64)
+    for j in range(nf):
+        s = 0.0
+        for k in range(6):
+            s += eq[j, k] * eq[j, k]
+        nrm = np.sqrt(s)
+        acc = np.int64(0)
+        for k in range(7):
+            x = eq[j, k] / nrm
+            eq[j, k] = x
+            acc += np.int64(np.rint(x / merge_tol)) * mix[k]
+        h[j] = acc
+    # duplicates among the hashes, by open addressing (no sort)
+    size = 1
+    while size < 2 * nf + 2:
+        size *= 2
+    table = np.full(size, -1, dtype=np.int64)
+    mask = size - 1
+    for j in range(nf):
+        slot = (h[j] ^ (h[j] >> 29)) & mask
+        while table[slot] >= 0:
+            if h[table[slot]] == h[j]:
+                return h, True
+            slot = (slot + 1) & mask
+        table[slot] = j
+    return h, False
+
+
+@njit(cache=True, nogil=True)
+def hull_incidence(simp, m):  # type: ignore[no-untyped-def]
+    """Vertices and incidences of a simplicial hull ``simp : (nf, d)`` over ``m`` points.
+
+    Returns ``verts`` (the points on the hull, ascending), ``local`` (``simp`` in vertex numbers,
+    the facet -> vertex incidence) and the vertex -> facet incidence as CSR ``(vptr, vidx)`` with
+    each row's facets ascending.
+    """
+    nf, d = simp.shape
+    loc = np.full(m, -1, dtype=np.int64)
+    for j in range(nf):
+        for k in range(d):
+            loc[simp[j, k]] = 0
+    verts = np.empty(m, dtype=np.int64)
+    nv = 0
+    for i in range(m):
+        if loc[i] == 0:
+            loc[i] = nv
+            verts[nv] = i
+            nv += 1
+    local = np.empty(nf * d, dtype=np.int64)
+    vptr = np.zeros(nv + 1, dtype=np.int64)
+    for j in range(nf):
+        for k in range(d):
+            v = loc[simp[j, k]]
+            local[j * d + k] = v
+            vptr[v + 1] += 1
+    for i in range(nv):
+        vptr[i + 1] += vptr[i]
+    pos = vptr[:nv].copy()
+    vidx = np.empty(nf * d, dtype=np.int64)
+    for j in range(nf):
+        for k in range(d):
+            v = local[j * d + k]
+            vidx[pos[v]] = j
+            pos[v] += 1
+    return verts[:nv], local, vptr, vidx
+
+
+@njit(cache=True, nogil=True)
+def finger_zones(fptr, fidx, by_room, zone_local, deg, A, rho):  # type: ignore[no-untyped-def]
+    """A finger's zones stored contiguously, each zone's facets tightest first (module docstring).
+
+    Facet ``j`` has the hull vertices ``fidx[fptr[j] : fptr[j + 1]]``; zone ``zone_local[v]``
+    (``-1``: not this finger's) is that of vertex ``v`` and has ``deg`` facets. Visiting the facets
+    in the order ``by_room`` and appending each to its vertices' zones sorts every zone at once.
+    """
+    nz = len(deg)
+    zptr = np.zeros(nz + 1, dtype=np.int64)
+    for u in range(nz):
+        zptr[u + 1] = zptr[u] + deg[u]
+    pos = zptr[:nz].copy()
+    ZA = np.empty((zptr[nz], 6), dtype=np.float64)
+    Zr = np.empty(zptr[nz], dtype=np.float64)
+    for t in range(len(by_room)):
+        j = by_room[t]
+        for q in range(fptr[j], fptr[j + 1]):
+            u = zone_local[fidx[q]]
+            if u >= 0:
+                p = pos[u]
+                for k in range(6):
+                    ZA[p, k] = A[j, k]
+                Zr[p] = rho[j]
+                pos[u] = p + 1
+    return zptr, ZA, Zr

@@ -17,11 +17,16 @@ from .tolerances import tol
 
 __all__ = ["WrenchSpace", "compute_wrench_space", "affine_rank", "linear_rank"]
 
-#: qhull options: scipy's default for dimension > 4 ("Qx", and "Qt" is always on).
-QHULL_OPTIONS = "Qx"
-#: Tried in turn when qhull stops with a topology error (QH6271 "wide merge due to dupridge"
-#: happens on nearly coplanar patch wrenches): Q12 allows the wide merge, as qhull suggests.
-RETRY_OPTIONS = ("Qx Q12",)
+#: qhull options: ``Q0`` (no pre-merging; ``Qt`` is always on in scipy), the options icrcpp's hull
+#: is timed with in issue 6. On the reference models it gives the very facets of scipy's default
+#: ``Qx`` (exact pre-merges) 15-20 % faster, because our own merge of coplanar facets follows.
+QHULL_OPTIONS = "Q0"
+#: Tried in turn when qhull stops with a precision or topology error: scipy's default ``Qx``
+#: (pre-merges), then ``Qx Q12``, which allows the wide merge of QH6271 ("wide merge due to
+#: dupridge", seen on nearly coplanar patch wrenches), as qhull suggests.
+RETRY_OPTIONS = ("Qx", "Qx Q12")
+#: Odd multipliers of the row hash in :func:`icr_opt._kernels.normalize_and_hash`.
+_MIX = np.random.default_rng(0x1C4).integers(1, 2**62, size=7, dtype=np.int64) | 1
 
 
 def linear_rank(W: np.ndarray, rel: float = tol.rank_relative) -> int:
@@ -61,6 +66,8 @@ class WrenchSpace:
         qhull's simplicial facet count (before merging).
     rank : int
         Linear rank of ``W``.
+    facet_vertices : (nf, nv) sparse bool, optional
+        The transpose of ``incidence`` (built from it when not given).
     """
 
     W: np.ndarray
@@ -72,6 +79,13 @@ class WrenchSpace:
     incidence: sp.csr_matrix
     n_simplices: int
     rank: int
+    facet_vertices: sp.csr_matrix | None = None
+
+    def facet_vertex_incidence(self) -> sp.csr_matrix:
+        """``(nf, nv)`` CSR: the (local) vertices of every facet, the transpose of ``incidence``."""
+        if self.facet_vertices is None:
+            self.facet_vertices = self.incidence.T.tocsr()
+        return self.facet_vertices
 
     @property
     def flat(self) -> bool:
@@ -164,42 +178,41 @@ def compute_wrench_space(
             hull = ConvexHull(W, qhull_options=options)
             break
         except QhullError:
-            # a "dupridge" topology error on a full-rank set: retry with qhull's advice (Q12);
-            # if that fails too, qhull's own precision test calls the set flat
+            # a precision error without pre-merging, or a "dupridge" topology error on a
+            # full-rank set: retry with merging, then with qhull's advice (Q12); if that fails
+            # too, qhull's own precision test calls the set flat
             continue
     if hull is None:
         return flat()
-    eq = hull.equations
-    eq = eq / np.linalg.norm(eq[:, :6], axis=1)[:, None]
-    simp = hull.simplices
+    from ._kernels import hull_incidence, normalize_and_hash
+
+    eq = np.ascontiguousarray(hull.equations, dtype=np.float64)
+    simp = np.ascontiguousarray(hull.simplices, dtype=np.int64)
     nf, d = simp.shape
-    inverse = _coplanar_groups(eq, merge_tol)
-    n_groups = int(inverse.max()) + 1 if nf else 0
+    # unit normals in place; a merge is possible only when two rounded rows hash alike
+    _, clash = normalize_and_hash(eq, float(merge_tol) if merge_tol > 0 else 1.0, _MIX)
+    verts, local, vptr, vidx = hull_incidence(simp, m)
+    nv = len(verts)
+    if merge_tol > 0 and clash and nf:
+        inverse = _coplanar_groups(eq, merge_tol)
+        n_groups = int(inverse.max()) + 1
+    else:
+        n_groups = nf
     if n_groups == nf:  # nothing to merge (the usual case): facet j is simplex j
-        A, b = eq[:, :6], -eq[:, 6]
+        A, b = np.ascontiguousarray(eq[:, :6]), -eq[:, 6]
+        inc = sp.csr_matrix((np.ones(nf * d, dtype=bool), vidx, vptr), shape=(nv, nf))
+        fv = sp.csr_matrix(
+            (np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d)), shape=(nf, nv)
+        )
     else:  # each merged facet keeps the equation of its first simplex
         first = np.full(n_groups, nf, dtype=np.int64)
         np.minimum.at(first, inverse, np.arange(nf))
-        A, b = eq[first, :6], -eq[first, 6]
-    present = np.zeros(m, dtype=bool)
-    present[simp.ravel()] = True
-    verts = np.flatnonzero(present)
-    loc = np.full(m, -1, dtype=np.int64)
-    loc[verts] = np.arange(len(verts))
-    local = loc[simp].ravel()
-    if n_groups == nf:
-        # the facet -> vertex incidence is already CSR; transpose it to vertex -> facet
-        F = sp.csr_matrix(
-            (np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d)),
-            shape=(nf, len(verts)),
-        )
-        inc = F.T.tocsr()
-    else:
+        A, b = np.ascontiguousarray(eq[first, :6]), -eq[first, 6]
         inc = sp.csr_matrix(
-            (np.ones(nf * d, dtype=bool), (local, np.repeat(inverse, d))),
-            shape=(len(verts), n_groups),
+            (np.ones(nf * d, dtype=bool), (local, np.repeat(inverse, d))), shape=(nv, n_groups)
         )
         inc.sum_duplicates()
         inc.data[:] = True
-    inc.sort_indices()
-    return WrenchSpace(W, point_of, edge_of, A, b, verts, inc, int(len(simp)), rank)
+        inc.sort_indices()
+        fv = inc.T.tocsr()
+    return WrenchSpace(W, point_of, edge_of, A, b, verts, inc, int(nf), rank, fv)

@@ -77,17 +77,37 @@ class Prototype:
     timings: dict[str, float] = field(default_factory=dict)
     _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
-    def facets_by_room(self) -> tuple[np.ndarray, np.ndarray]:
-        """Facets in order of least room ``b_j - rho_j`` first, and each facet's rank in it.
-
-        Computed once and shared by the fingers (each stores its zones' facets in this order).
+    def facets_by_room(self) -> np.ndarray:
+        """Facets in order of least room ``b_j - rho_j`` first (ties and rooms within about
+        ``1e-9`` of the largest room in any order: the order only speeds up the rejection of a
+        wrench, it decides nothing). Computed once and shared by the fingers.
         """
         if "by_room" not in self._cache:
-            by_room = np.argsort(self.gws.b - self.zones.rho, kind="stable")
-            rank = np.empty(len(by_room), dtype=np.int64)
-            rank[by_room] = np.arange(len(by_room))
-            self._cache["by_room"] = (by_room, rank)
+            room = np.maximum(self.gws.b - self.zones.rho, 0.0)
+            nf = len(room)
+            bits = max(int(nf).bit_length(), 1)
+            top = float(room.max()) if nf else 0.0
+            # one int64 sort of (quantised room, facet) keys, much faster than a stable argsort
+            levels = float(2 ** (62 - bits) - 1)
+            q = (room * (levels / top) if top > 0 else np.zeros(nf)).astype(np.int64)
+            key = np.sort((q << bits) | np.arange(nf, dtype=np.int64))
+            self._cache["by_room"] = key & ((1 << bits) - 1)
         return self._cache["by_room"]
+
+    def finger_zones(self, zsel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The zones ``zsel`` stored contiguously, each zone's facets tightest first: ``(zptr,
+        ZA, Zr)`` with zone ``u`` the rows ``zptr[u] : zptr[u + 1]`` of ``ZA @ w >= Zr``."""
+        from ._kernels import finger_zones
+
+        fv = self.gws.facet_vertex_incidence()
+        zone_local = np.full(fv.shape[1], -1, dtype=np.int64)
+        zone_local[zsel] = np.arange(len(zsel))
+        deg = np.diff(self.zones.facets.indptr)[zsel].astype(np.int64)
+        return finger_zones(
+            fv.indptr.astype(np.int64), fv.indices.astype(np.int64), self.facets_by_room(),
+            zone_local, deg, np.ascontiguousarray(self.zones.A, dtype=np.float64),
+            np.ascontiguousarray(self.zones.rho, dtype=np.float64),
+        )  # fmt: skip
 
     def patch(self, s: int) -> np.ndarray:
         """``P(s)`` with the prototype's radius and metric (valid vertices only)."""
@@ -180,16 +200,7 @@ class _FingerGrower:
         self.fallback_opts = {k: v for k, v in solver_opts.items() if k == "time_limit"}
         self.zsel = proto.zones.of_finger(f)
         self.nz = len(self.zsel)
-        zones = proto.zones
-        sub = zones.facets[self.zsel]
-        # every zone's facets, tightest first (least room b_j - rho_j), copied contiguously
-        nf = len(zones.rho)
-        by_room, rank = proto.facets_by_room()
-        zone_of = np.repeat(np.arange(self.nz, dtype=np.int64), np.diff(sub.indptr))
-        facet = by_room[np.sort(zone_of * nf + rank[sub.indices]) % nf]
-        self.zptr = sub.indptr.astype(np.int64)
-        self.ZA = np.ascontiguousarray(zones.A[facet], dtype=np.float64)
-        self.Zr = np.ascontiguousarray(zones.rho[facet], dtype=np.float64)
+        self.zptr, self.ZA, self.Zr = proto.finger_zones(self.zsel)
         self.W = np.ascontiguousarray(proto.W, dtype=np.float64)
         S = len(proto.surface.vertices)
         self.row_of = np.full(S, -1, dtype=np.int64)
@@ -528,20 +539,23 @@ def grow_regions(
         inclusion, solver, fallback_solver, proto.model.soft_mu
     )
     F = len(proto.centers)
-    growers = [
-        _FingerGrower(proto, f, inclusion, solver, dict(solver_opts or {}), fallback_solver)
-        for f in range(F)
-    ]
+    opts = dict(solver_opts or {})
+
+    def run(f: int) -> tuple[_FingerGrower, tuple[np.ndarray, int]]:
+        g = _FingerGrower(proto, f, inclusion, solver, opts, fallback_solver)
+        return g, g.grow(progress)
+
     if parallel is None:  # threads pay only when there is work: not for point-contact GWSs
         parallel = (os.cpu_count() or 1) > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
     t = time.perf_counter()
-    if parallel:
+    proto.facets_by_room()  # shared by the fingers: once, before any thread starts
+    if parallel:  # each thread also sets up its finger's zones (compiled, without the GIL)
         with ThreadPoolExecutor(max_workers=min(F, os.cpu_count() or 1)) as ex:
-            out = list(ex.map(lambda g: g.grow(progress), growers))
+            out = list(ex.map(run, range(F)))
     else:
-        out = [g.grow(progress) for g in growers]
+        out = [run(f) for f in range(F)]
     dt = time.perf_counter() - t
-    return [o[0] for o in out], [o[1] for o in out], [g.stats for g in growers], dt
+    return [o[1][0] for o in out], [o[1][1] for o in out], [o[0].stats for o in out], dt
 
 
 def compute_regions(
