@@ -69,7 +69,7 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode):  # type: ignore[no-untyped-de
 @njit(cache=True, nogil=True)
 def test_candidates(  # type: ignore[no-untyped-def]
     W, ZA, Zr, zptr, slack, mode, pptr, pidx, row_of, code, witness, order, mark,
-    stamp, uncovered, counts,
+    stamp, uncovered, dead, counts,
 ):  # fmt: skip
     """Corollary-1 coverage of every candidate patch, with the cache of filled zones.
 
@@ -80,7 +80,9 @@ def test_candidates(  # type: ignore[no-untyped-def]
     zone that fails moves to the front, since it is likely to fail the next candidate too.
 
     ``uncovered[c]`` gets every zone no point of the patch fills, except that the search stops at
-    the first one in ``SIMPLE`` mode (where one is enough). Returns
+    the first one in ``SIMPLE`` mode (where one is enough), and in ``LP_NECESSARY`` mode at the
+    first zone that every point of the patch fails by the necessary test: then ``dead[c]`` is set,
+    since no LP can fill that zone and the candidate fails. Returns
     the next ``stamp``; ``counts`` accumulates pairs evaluated and zones covered by witnesses.
     """
     nc = len(pptr) - 1
@@ -126,6 +128,16 @@ def test_candidates(  # type: ignore[no-untyped-def]
                 order[0] = u
             if not collect:
                 break
+            if mode == LP_NECESSARY:
+                hope = False
+                for t in range(pptr[c], pptr[c + 1]):
+                    k = code[row_of[pidx[t]], u]
+                    if k == NEEDS_LP or k == UNKNOWN:
+                        hope = True
+                        break
+                if not hope:
+                    dead[c] = True
+                    break
             q += 1
     return stamp
 
@@ -250,12 +262,13 @@ def hull_incidence(simp, m):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def finger_zones(fptr, fidx, by_room, zone_local, deg, A, rho):  # type: ignore[no-untyped-def]
+def finger_zones(fptr, fidx, by_room, zone_local, deg, A, rho, with_facets):  # type: ignore[no-untyped-def]
     """A finger's zones stored contiguously, each zone's facets tightest first (module docstring).
 
     Facet ``j`` has the hull vertices ``fidx[fptr[j] : fptr[j + 1]]``; zone ``zone_local[v]``
     (``-1``: not this finger's) is that of vertex ``v`` and has ``deg`` facets. Visiting the facets
     in the order ``by_room`` and appending each to its vertices' zones sorts every zone at once.
+    With ``with_facets``, ``Zf`` gives the facet of every row (for the LPs), else it is empty.
     """
     nz = len(deg)
     zptr = np.zeros(nz + 1, dtype=np.int64)
@@ -264,6 +277,7 @@ def finger_zones(fptr, fidx, by_room, zone_local, deg, A, rho):  # type: ignore[
     pos = zptr[:nz].copy()
     ZA = np.empty((zptr[nz], 6), dtype=np.float64)
     Zr = np.empty(zptr[nz], dtype=np.float64)
+    Zf = np.empty(zptr[nz] if with_facets else 0, dtype=np.int64)
     for t in range(len(by_room)):
         j = by_room[t]
         for q in range(fptr[j], fptr[j + 1]):
@@ -273,5 +287,72 @@ def finger_zones(fptr, fidx, by_room, zone_local, deg, A, rho):  # type: ignore[
                 for k in range(6):
                     ZA[p, k] = A[j, k]
                 Zr[p] = rho[j]
+                if with_facets:
+                    Zf[p] = j
                 pos[u] = p + 1
-    return zptr, ZA, Zr
+    return zptr, ZA, Zr, Zf
+
+
+@njit(cache=True, nogil=True)
+def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack):  # type: ignore[no-untyped-def]
+    """Proposition 1 for point ``s`` and finger zone ``u``, as far as it goes without a solver.
+
+    Returns ``(answer, C, rho)``. ``answer`` is ``MISSES`` when the necessary test fails (some
+    facet of the zone has every wrench of ``s`` on its wrong side: ``max_l a_t . w_l - rho_t <
+    slack``), ``FILLS`` when a witness proves the zone met (the centroid or the midpoint of two
+    wrenches meets every facet), and ``NEEDS_LP`` otherwise: then the LP over ``(C, rho)``
+    decides, with ``C[t, l] = a_t . w_l`` for the facets that some wrench violates (``< rho_t``;
+    the others hold for every convex combination), in ascending facet order (``Zf``: the facet
+    of every row of ``ZA``).
+    """
+    K = W.shape[1]
+    a0 = zptr[u]
+    a1 = zptr[u + 1]
+    n = a1 - a0
+    vals = np.empty((n, K), dtype=np.float64)
+    keep = np.empty(n, dtype=np.int64)
+    m = 0
+    for t in range(a0, a1):
+        viol = False
+        best = -np.inf
+        for l in range(K):
+            v = ZA[t, 0] * W[s, l, 0] + ZA[t, 1] * W[s, l, 1] + ZA[t, 2] * W[s, l, 2]
+            v = v + ZA[t, 3] * W[s, l, 3] + ZA[t, 4] * W[s, l, 4] + ZA[t, 5] * W[s, l, 5]
+            vals[m, l] = v
+            if v < Zr[t]:
+                viol = True
+            if v - Zr[t] > best:
+                best = v - Zr[t]
+        if best < slack:
+            return MISSES, np.empty((0, K)), np.empty(0)
+        if viol:
+            keep[m] = t
+            m += 1
+    order = np.argsort(Zf[keep[:m]])
+    C = np.empty((m, K), dtype=np.float64)
+    rho = np.empty(m, dtype=np.float64)
+    for i in range(m):
+        q = order[i]
+        C[i, :] = vals[q, :]
+        rho[i] = Zr[keep[q]]
+    # the centroid, then the midpoints: a . p is the same combination of the row's C values
+    ok = True
+    for i in range(m):
+        acc = 0.0
+        for l in range(K):
+            acc += C[i, l]
+        if acc / K < rho[i]:
+            ok = False
+            break
+    if ok:
+        return FILLS, C, rho
+    for l1 in range(K):
+        for l2 in range(l1 + 1, K):
+            ok = True
+            for i in range(m):
+                if 0.5 * (C[i, l1] + C[i, l2]) < rho[i]:
+                    ok = False
+                    break
+            if ok:
+                return FILLS, C, rho
+    return NEEDS_LP, C, rho

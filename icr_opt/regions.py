@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from .backends.problem import LinearProgram
 from .contact import (
     ContactModel,
     compute_patches,
@@ -31,7 +32,6 @@ from .inclusion import (
     InclusionStats,
     build_coulomb_socp,
     build_inclusion_lp,
-    convex_witness,
     coulomb_support,
     wrench_map,
 )
@@ -94,9 +94,12 @@ class Prototype:
             self._cache["by_room"] = key & ((1 << bits) - 1)
         return self._cache["by_room"]
 
-    def finger_zones(self, zsel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def finger_zones(
+        self, zsel: np.ndarray, with_facets: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The zones ``zsel`` stored contiguously, each zone's facets tightest first: ``(zptr,
-        ZA, Zr)`` with zone ``u`` the rows ``zptr[u] : zptr[u + 1]`` of ``ZA @ w >= Zr``."""
+        ZA, Zr, Zf)`` with zone ``u`` the rows ``zptr[u] : zptr[u + 1]`` of ``ZA @ w >= Zr``, and
+        with ``with_facets`` the facet of every row in ``Zf`` (else ``Zf`` is empty)."""
         from ._kernels import finger_zones
 
         fv = self.gws.facet_vertex_incidence()
@@ -106,7 +109,7 @@ class Prototype:
         return finger_zones(
             fv.indptr.astype(np.int64), fv.indices.astype(np.int64), self.facets_by_room(),
             zone_local, deg, np.ascontiguousarray(self.zones.A, dtype=np.float64),
-            np.ascontiguousarray(self.zones.rho, dtype=np.float64),
+            np.ascontiguousarray(self.zones.rho, dtype=np.float64), with_facets,
         )  # fmt: skip
 
     def patch(self, s: int) -> np.ndarray:
@@ -200,7 +203,9 @@ class _FingerGrower:
         self.fallback_opts = {k: v for k, v in solver_opts.items() if k == "time_limit"}
         self.zsel = proto.zones.of_finger(f)
         self.nz = len(self.zsel)
-        self.zptr, self.ZA, self.Zr = proto.finger_zones(self.zsel)
+        self.zptr, self.ZA, self.Zr, self.Zf = proto.finger_zones(
+            self.zsel, with_facets=inclusion != "simple"
+        )
         self.W = np.ascontiguousarray(proto.W, dtype=np.float64)
         S = len(proto.surface.vertices)
         self.row_of = np.full(S, -1, dtype=np.int64)
@@ -229,20 +234,28 @@ class _FingerGrower:
             self.n_rows = need
         return self.row_of[pts]
 
-    def _solve(self, problem: Any, backend: str | None = None) -> bool:
+    def _solve(self, problem: Any, backend: str | None = None, first: Any | None = None) -> bool:
         """Filled iff the solver finds the LP/SOCP feasible; faults never read as infeasible.
 
         A backend that raises comes back as an ``error`` status (``try_solve``). Without an
         answer (neither optimal nor infeasible) the problem is retried on the fallback backend
         when one is named; if that gives no answer either, it counts in ``stats.unsolved`` and
         as not filled, which can only make the region smaller. ``backend`` replaces the primary
-        (with only its ``time_limit``): the polygon LP that precedes a Coulomb SOCP.
+        (with only its ``time_limit``): the polygon LP that precedes a Coulomb SOCP. ``first``,
+        when given, makes the first attempt instead (the direct DAQP call of
+        :meth:`_solve_inclusion`); ``problem`` is still what the fallback gets.
         """
         from .backends import try_solve
+        from .backends.problem import Solution
 
         by = self.stats.by_status
         t = time.perf_counter()
-        if backend is None:
+        if first is not None:
+            try:
+                sol = first()
+            except Exception as exc:  # noqa: BLE001 - a solver fault is a status, as in try_solve
+                sol = Solution.failed("daqp", exc, time.perf_counter() - t)
+        elif backend is None:
             sol = try_solve(problem, backend=self.solver, **self.solver_opts)
         else:
             sol = try_solve(problem, backend=backend, **self.fallback_opts)
@@ -250,6 +263,8 @@ class _FingerGrower:
         by[sol.status.value] = by.get(sol.status.value, 0) + 1
         if sol.status not in ("optimal", "infeasible") and self.fallback_solver is not None:
             self.stats.fallback += 1
+            if callable(problem):
+                problem = problem()
             sol = try_solve(problem, backend=self.fallback_solver, **self.fallback_opts)
             self.stats.solved += 1
             key = f"fallback:{sol.status.value}"
@@ -267,9 +282,9 @@ class _FingerGrower:
         from ._kernels import LP_FILLS, LP_MISSES, NEEDS_LP
 
         if self.code[row, u] == NEEDS_LP:
-            Az, rz = self.p.zones.constraints(int(self.zsel[u]))
             filled = False
             if self.inclusion == "coulomb":
+                Az, rz = self.p.zones.constraints(int(self.zsel[u]))
                 # The L-gon is inscribed in the disc, so (i) the disc's support is at least the
                 # cone edges' best value, and (ii) a feasible polygon LP settles the SOCP. Both
                 # keep exact within coulomb under rounding and solver tolerances, and (ii)
@@ -282,7 +297,7 @@ class _FingerGrower:
                 sup = np.maximum(sup, (Az @ self.p.W[s].T).max(axis=1))
                 if np.any(sup - rz < tol.zone_slack):
                     self.stats.necessary += 1
-                elif self._polygon_fills(s, Az, rz, self.polygon_lp):
+                elif self._polygon_fills(s, u, self.polygon_lp):
                     filled = True
                 else:
                     prob = build_coulomb_socp(
@@ -291,18 +306,47 @@ class _FingerGrower:
                     )  # fmt: skip
                     filled = self._solve(prob)
             else:
-                filled = self._polygon_fills(s, Az, rz)
+                filled = self._polygon_fills(s, u)
             self.code[row, u] = LP_FILLS if filled else LP_MISSES
         return bool(self.code[row, u] >= LP_FILLS)
 
-    def _polygon_fills(
-        self, s: int, Az: np.ndarray, rz: np.ndarray, backend: str | None = None
-    ) -> bool:
-        """Proposition 1 for point ``s``: a convex-combination witness, else the LP."""
-        if convex_witness(self.p.W[s], Az, rz):
+    def _polygon_fills(self, s: int, u: int, backend: str | None = None) -> bool:
+        """Proposition 1 for point ``s`` and finger zone ``u`` (``exact``: after the necessary
+        test, which the kernel ran on the tightest facets only): a convex-combination witness (the centroid
+        or a midpoint of the cone's wrenches), else the LP over the zone's facets that some
+        wrench violates (the others hold for every convex combination)."""
+        from ._kernels import FILLS, MISSES, inclusion_rows
+
+        answer, C, rho = inclusion_rows(
+            self.W, self.ZA, self.Zr, self.Zf, self.zptr, s, u, float(tol.zone_slack)
+        )
+        if answer == MISSES:
+            if self.inclusion == "exact":
+                self.stats.necessary += 1
+            return False
+        if answer == FILLS:
             self.stats.witnessed += 1
             return True
-        return self._solve(build_inclusion_lp(self.p.W[s], Az, rz), backend)
+        return self._solve_inclusion(C, rho, backend)
+
+    def _solve_inclusion(self, C: np.ndarray, rho: np.ndarray, backend: str | None) -> bool:
+        """The LP ``exists lambda >= 0, 1' lambda = 1: C lambda >= rho`` on the chosen backend;
+        DAQP without settings is called directly (the same arrays, without the problem object)."""
+        K = C.shape[1]
+
+        def problem() -> LinearProgram:
+            return LinearProgram(
+                c=np.zeros(K), A_ub=-C, b_ub=-rho, A_eq=np.ones((1, K)), b_eq=np.ones(1),
+                lb=np.zeros(K), ub=np.ones(K),
+            )  # fmt: skip
+
+        name = self.solver if backend is None else backend
+        opts = self.solver_opts if backend is None else self.fallback_opts
+        if name == "daqp" and not opts:
+            from .backends.daqp_ import solve_inclusion
+
+            return self._solve(problem, backend, first=lambda: solve_inclusion(C, rho))
+        return self._solve(problem(), backend)
 
     def _patch_fills(self, P: np.ndarray, u: int) -> bool:
         """``conv(W[P])`` meets zone ``u`` (exact-patch)."""
@@ -347,15 +391,16 @@ class _FingerGrower:
         self._rows(np.unique(pidx))
         mode = {"simple": SIMPLE, "exact": LP_NECESSARY}.get(self.inclusion, LP)
         uncovered = np.zeros((len(Cv), self.nz), dtype=bool)
+        dead = np.zeros(len(Cv), dtype=bool)
         self.stamp = test_candidates(
             self.W, self.ZA, self.Zr, self.zptr, float(tol.zone_slack), mode,
             pptr, pidx, self.row_of, self.code, self.witness, self.order, self.mark,
-            self.stamp, uncovered, self.counts,
+            self.stamp, uncovered, dead, self.counts,
         )  # fmt: skip
         passed = np.logical_not(uncovered.any(axis=1))
         self.stats.simple += int(passed.sum())
         if self.inclusion != "simple":
-            for c in np.flatnonzero(~passed).tolist():
+            for c in np.flatnonzero(~passed & ~dead).tolist():
                 P = pidx[pptr[c] : pptr[c + 1]]
                 prow = self.row_of[P]
                 passed[c] = all(
@@ -386,7 +431,7 @@ class _FingerGrower:
             level = self._new_neighbors(graph, passed, visited)
             if progress is not None:
                 progress(self.f, n_tested, n_region, False)
-        if self.inclusion == "exact":
+        if self.inclusion == "exact":  # pairs the kernel's necessary test decided
             from ._kernels import MISSES
 
             self.stats.necessary += int((self.code[: self.n_rows] == MISSES).sum())

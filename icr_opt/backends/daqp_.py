@@ -118,3 +118,48 @@ def solve_lp(problem: LinearProgram, **kwargs: Any) -> Solution:
         raise BackendError(f"daqp failed: {exc}") from exc
     flag = int(exitflag)
     return finish(NAME, problem, STATUS_MAP, flag, x, start, _FLAG_NAMES.get(flag, str(flag)))
+
+
+def solve_inclusion(C: np.ndarray, rho: np.ndarray) -> Solution:
+    """The Proposition 1 LP ``exists lambda in [0, 1]^K, 1' lambda = 1: C lambda >= rho`` with
+    DAQP, posed exactly as :func:`solve_lp` poses :func:`icr_opt.inclusion.build_inclusion_lp`'s
+    problem (the same arrays reach ``daqp.solve``), without building a :class:`LinearProgram`.
+
+    Region growth calls this for its many small LPs when DAQP is the backend and no settings are
+    given.
+    """
+    import daqp
+
+    start = timer()
+    m, n = C.shape
+    A = np.empty((m + 1, n))
+    np.negative(C, out=A[:m])
+    A[m] = 1.0
+    bupper = np.empty(n + m + 1)
+    bupper[:n] = 1.0
+    np.negative(rho, out=bupper[n : n + m])
+    bupper[n + m] = 1.0
+    blower = np.empty(n + m + 1)
+    blower[:n] = 0.0
+    blower[n : n + m] = -BIG
+    blower[n + m] = 1.0
+    sense = np.zeros(n + m + 1, dtype=c_int)
+    sense[n + m] = 5
+    problem = _InclusionLP(np.zeros(n))
+    try:
+        x, _fval, exitflag, _info = daqp.solve(
+            np.zeros((n, n)), problem.c, A, bupper, blower, sense
+        )
+    except Exception as exc:  # noqa: BLE001 - reported as a failed solve by the caller
+        raise BackendError(f"daqp failed: {exc}") from exc
+    flag = int(exitflag)
+    return finish(NAME, problem, STATUS_MAP, flag, x, start, _FLAG_NAMES.get(flag, str(flag)))  # type: ignore[arg-type]
+
+
+class _InclusionLP:
+    """The objective ``c = 0`` that :func:`finish` reads (all it needs of the problem)."""
+
+    __slots__ = ("c",)
+
+    def __init__(self, c: np.ndarray) -> None:
+        self.c = c
