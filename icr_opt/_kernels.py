@@ -27,11 +27,22 @@ SIMPLE, LP, LP_NECESSARY = -1, 0, 1
 
 
 @njit(cache=True, nogil=True)
-def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode):  # type: ignore[no-untyped-def]
-    """The code of pair ``(s, u)``: FILLS, NEEDS_LP or MISSES (see the module constants)."""
+def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-untyped-def]
+    """The code of pair ``(s, u)``: FILLS, NEEDS_LP or MISSES (see the module constants).
+
+    A wrench fills the zone when it meets every facet row; rows are checked tightest first, so a
+    wrench outside is usually rejected after a few. To confirm a fill without reading every row,
+    each zone keeps a *centre*: a wrench ``c = cen[u, :6]`` (when ``cen[u, 6] > 0``) known to fill
+    the zone, and ``suf[t]``, the least margin ``a_t . c - rho_t`` over the rows from ``t`` to the
+    zone's end. Since ``|a_t| = 1``, ``a_t . w - rho_t >= (a_t . c - rho_t) - |w - c|``: once
+    ``suf[t] - |w - c|`` (less a rounding guard) is at least ``slack``, every remaining row is met
+    and the scan stops with the answer it would have reached. A scan that reads every row makes
+    its wrench the new centre.
+    """
     K = W.shape[1]
     a0 = zptr[u]
     a1 = zptr[u + 1]
+    have = cen[u, 6] > 0.0
     for l in range(K):
         w0, w1, w2, w3, w4, w5 = (
             W[s, l, 0],
@@ -41,14 +52,49 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode):  # type: ignore[no-untyped-de
             W[s, l, 4],
             W[s, l, 5],
         )
+        reach = np.inf  # |w - c| plus the guard: rows with suf[t] >= slack + reach are met
+        if have:
+            d0 = w0 - cen[u, 0]
+            d1 = w1 - cen[u, 1]
+            d2 = w2 - cen[u, 2]
+            d3 = w3 - cen[u, 3]
+            d4 = w4 - cen[u, 4]
+            d5 = w5 - cen[u, 5]
+            dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3 + d4 * d4 + d5 * d5)
+            size = abs(w0) + abs(w1) + abs(w2) + abs(w3) + abs(w4) + abs(w5)
+            reach = dist * (1.0 + 1e-12) + 1e-11 * (1.0 + size + cen[u, 7])
         ok = True
+        full = True
         for t in range(a0, a1):
             v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3 + ZA[t, 4] * w4
             v = v + ZA[t, 5] * w5
             if v - Zr[t] < slack:
                 ok = False
                 break
+            if suf[t] - reach >= slack:
+                full = False
+                break
         if ok:
+            if full:  # every row read: this wrench becomes the zone's centre
+                least = np.inf
+                for t in range(a1 - 1, a0 - 1, -1):
+                    v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3
+                    v = v + ZA[t, 4] * w4 + ZA[t, 5] * w5
+                    if v - Zr[t] < least:
+                        least = v - Zr[t]
+                    suf[t] = least
+                cen[u, 0] = w0
+                cen[u, 1] = w1
+                cen[u, 2] = w2
+                cen[u, 3] = w3
+                cen[u, 4] = w4
+                cen[u, 5] = w5
+                cen[u, 6] = 1.0
+                cen[u, 7] = abs(w0) + abs(w1) + abs(w2) + abs(w3) + abs(w4) + abs(w5)
+                zmax = 0.0
+                for t in range(a0, a1):
+                    zmax = max(zmax, abs(Zr[t]))
+                cen[u, 7] += zmax
             return FILLS
     if mode == SIMPLE:
         return MISSES
@@ -68,8 +114,8 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode):  # type: ignore[no-untyped-de
 
 @njit(cache=True, nogil=True)
 def test_candidates(  # type: ignore[no-untyped-def]
-    W, ZA, Zr, zptr, slack, mode, pptr, pidx, row_of, code, witness, order, mark,
-    stamp, uncovered, dead, counts,
+    W, ZA, Zr, zptr, slack, mode, seeds, pptr, pidx, row_of, code, witness, order, mark,
+    stamp, uncovered, dead, counts, cen, suf,
 ):  # fmt: skip
     """Corollary-1 coverage of every candidate patch, with the cache of filled zones.
 
@@ -107,11 +153,15 @@ def test_candidates(  # type: ignore[no-untyped-def]
                     found = s
                     break
             if found < 0:
-                for t in range(pptr[c], pptr[c + 1]):
-                    s = pidx[t]
+                for t in range(pptr[c] - 1, pptr[c + 1]):
+                    # the candidate's own point first: it lies in most of its neighbours'
+                    # patches too, so it is the witness most likely to serve them
+                    s = seeds[c] if t < pptr[c] else pidx[t]
+                    if t >= pptr[c] and s == seeds[c]:
+                        continue
                     r = row_of[s]
                     if code[r, u] == UNKNOWN:
-                        k = eval_pair(W, ZA, Zr, zptr, s, u, slack, mode)
+                        k = eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf)
                         code[r, u] = k
                         counts[0] += 1
                         if k == FILLS:
@@ -356,3 +406,104 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack):  # type: ignore[no-untyped
             if ok:
                 return FILLS, C, rho
     return NEEDS_LP, C, rho
+
+
+@njit(cache=True, nogil=True)
+def grow_simple(  # type: ignore[no-untyped-def]
+    indptr, indices, V, valid, start, r, W, ZA, Zr, zptr, slack, code, row_of, n_rows,
+    witness, order, counts, cen, suf,
+):  # fmt: skip
+    """Algorithm 1 with the simple test for one finger, every BFS level in compiled code.
+
+    The same level-synchronous growth as :meth:`icr_opt.regions._FingerGrower.grow` (each level's
+    candidates ascending, the same patches and the same cache), for patches of radius 0
+    (``r == 0``) or of the Euclidean metric. ``code`` (rows allocated through ``row_of``) grows as
+    needed. Returns the region (ascending), the number of candidates tested, ``code`` and the
+    number of its rows in use.
+    """
+    S = len(indptr) - 1
+    nz = len(order)
+    visited = np.zeros(S, dtype=np.bool_)
+    visited[start] = True
+    region = np.empty(S, dtype=np.int64)
+    region[0] = start
+    n_region = 1
+    mark = np.zeros(S, dtype=np.int64)
+    stamp = 0
+    level = np.empty(S, dtype=np.int64)
+    nl = 0
+    for t in range(indptr[start], indptr[start + 1]):
+        z = indices[t]
+        if not visited[z]:
+            visited[z] = True
+            level[nl] = z
+            nl += 1
+    level_sorted = np.sort(level[:nl])
+    n_tested = 0
+    while len(level_sorted) > 0:
+        cand = level_sorted
+        n_tested += len(cand)
+        seeds = np.empty(len(cand), dtype=np.int64)
+        ns = 0
+        for i in range(len(cand)):
+            if valid[cand[i]]:
+                seeds[ns] = cand[i]
+                ns += 1
+        seeds = seeds[:ns]
+        passed = np.empty(ns, dtype=np.int64)
+        npass = 0
+        if ns > 0:
+            if r == 0.0:
+                pptr = np.arange(ns + 1, dtype=np.int64)
+                pidx = seeds.copy()
+            else:
+                ptr0, idx0 = euclidean_patches(indptr, indices, V, seeds, r)
+                pptr = np.zeros(ns + 1, dtype=np.int64)
+                pidx = np.empty(len(idx0), dtype=np.int64)
+                m = 0
+                for c in range(ns):
+                    for t in range(ptr0[c], ptr0[c + 1]):
+                        z = idx0[t]
+                        if valid[z] or z == seeds[c]:
+                            pidx[m] = z
+                            m += 1
+                    pptr[c + 1] = m
+                pidx = pidx[:m]
+            # rows of the cache for points not seen before
+            for t in range(len(pidx)):
+                z = pidx[t]
+                if row_of[z] < 0:
+                    if n_rows >= code.shape[0]:
+                        grown = np.full((max(2 * code.shape[0], 64), nz), UNKNOWN, dtype=np.int8)
+                        grown[: code.shape[0]] = code
+                        code = grown
+                    row_of[z] = n_rows
+                    n_rows += 1
+            uncovered = np.zeros((ns, nz), dtype=np.bool_)
+            dead = np.zeros(ns, dtype=np.bool_)
+            stamp = test_candidates(
+                W, ZA, Zr, zptr, slack, SIMPLE, seeds, pptr, pidx, row_of, code, witness,
+                order, mark, stamp, uncovered, dead, counts, cen, suf,
+            )  # fmt: skip
+            for c in range(ns):
+                ok = True
+                for u in range(nz):
+                    if uncovered[c, u]:
+                        ok = False
+                        break
+                if ok:
+                    passed[npass] = seeds[c]
+                    npass += 1
+        nl = 0
+        for i in range(npass):
+            a = passed[i]
+            region[n_region] = a
+            n_region += 1
+            for t in range(indptr[a], indptr[a + 1]):
+                z = indices[t]
+                if not visited[z]:
+                    visited[z] = True
+                    level[nl] = z
+                    nl += 1
+        level_sorted = np.sort(level[:nl])
+    return np.sort(region[:n_region]), n_tested, code, n_rows

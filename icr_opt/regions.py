@@ -216,6 +216,9 @@ class _FingerGrower:
         self.mark = np.zeros(S, dtype=np.int64)
         self.stamp = 0
         self.counts = np.zeros(2, dtype=np.int64)
+        # each zone's centre wrench and suffix margins (see _kernels.eval_pair): none yet
+        self.cen = np.zeros((self.nz, 8), dtype=np.float64)
+        self.suf = np.empty(len(self.Zr), dtype=np.float64)
         self.stats = InclusionStats()
 
     # -- the (point, zone) tables --------------------------------------------------------------
@@ -393,9 +396,9 @@ class _FingerGrower:
         uncovered = np.zeros((len(Cv), self.nz), dtype=bool)
         dead = np.zeros(len(Cv), dtype=bool)
         self.stamp = test_candidates(
-            self.W, self.ZA, self.Zr, self.zptr, float(tol.zone_slack), mode,
+            self.W, self.ZA, self.Zr, self.zptr, float(tol.zone_slack), mode, Cv,
             pptr, pidx, self.row_of, self.code, self.witness, self.order, self.mark,
-            self.stamp, uncovered, dead, self.counts,
+            self.stamp, uncovered, dead, self.counts, self.cen, self.suf,
         )  # fmt: skip
         passed = np.logical_not(uncovered.any(axis=1))
         self.stats.simple += int(passed.sum())
@@ -411,6 +414,33 @@ class _FingerGrower:
 
     # -- Algorithm 1 -------------------------------------------------------------------------
     def grow(self, progress: ProgressFn | None = None, chunk: int = 256) -> tuple[np.ndarray, int]:
+        p = self.p
+        if (
+            self.inclusion == "simple"
+            and progress is None
+            and (p.patch_radius == 0 or p.patch_metric == "euclidean")
+        ):
+            return self._grow_compiled()
+        return self._grow_levels(progress, chunk)
+
+    def _grow_compiled(self) -> tuple[np.ndarray, int]:
+        """The simple test's growth in one compiled call (:func:`icr_opt._kernels.grow_simple`):
+        the same levels, patches and cache as :meth:`_grow_levels`, without Python per level."""
+        from ._kernels import grow_simple
+
+        surf = self.p.surface
+        indptr, indices, V = _graph_arrays(surf)
+        region, n_tested, self.code, self.n_rows = grow_simple(
+            indptr, indices, V, surf.valid, int(self.p.centers[self.f]),
+            float(self.p.patch_radius), self.W, self.ZA, self.Zr, self.zptr,
+            float(tol.zone_slack), self.code, self.row_of, self.n_rows, self.witness,
+            self.order, self.counts, self.cen, self.suf,
+        )  # fmt: skip
+        self.stats.simple += len(region) - 1
+        return region, int(n_tested)
+
+    def _grow_levels(self, progress: ProgressFn | None, chunk: int) -> tuple[np.ndarray, int]:
+        """Algorithm 1, one BFS level per batch of :meth:`test` calls (every inclusion test)."""
         surf = self.p.surface
         graph = surf.graph
         start = int(self.p.centers[self.f])
@@ -451,6 +481,22 @@ class _FingerGrower:
         nb = np.unique(nb[~visited[nb]]).astype(np.int64)
         visited[nb] = True
         return nb
+
+
+def _graph_arrays(surface: Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The edge graph's CSR arrays as int64 and the vertices as contiguous float64, cached on
+    the surface (the compiled growth reads them)."""
+    g = surface.graph
+    key = (id(g), id(surface.vertices))
+    cache = surface.__dict__.setdefault("_graph_arrays", {})
+    if key not in cache:
+        cache.clear()
+        cache[key] = (
+            np.ascontiguousarray(g.indptr, dtype=np.int64),
+            np.ascontiguousarray(g.indices, dtype=np.int64),
+            np.ascontiguousarray(surface.vertices, dtype=np.float64),
+        )
+    return cache[key]
 
 
 @dataclass

@@ -49,14 +49,18 @@ def test_pair_codes_equal_the_vectorised_simple_and_necessary_tests(beer_can_r5)
     rng = np.random.default_rng(1)
     pts = np.unique(np.concatenate([p.patches[0], rng.choice(len(p.W), 40, replace=False)]))
     zs = np.arange(g.nz)
+
+    def fresh() -> tuple[np.ndarray, np.ndarray]:  # no zone centre: every row is read
+        return np.zeros((g.nz, 8)), np.empty(len(g.Zr))
+
     simple = simple_fill(p.W[pts], p.zones, g.zsel)  # (points, zones)
     nec = necessary_fill(p.W[pts], p.zones, g.zsel)
     seen = set()
     for a, s in enumerate(pts.tolist()):
         for u in zs.tolist():
             args = (g.W, g.ZA, g.Zr, g.zptr, s, u, 0.0)
-            code_simple = eval_pair(*args, SIMPLE)
-            code = eval_pair(*args, LP_NECESSARY)
+            code_simple = eval_pair(*args, SIMPLE, *fresh())
+            code = eval_pair(*args, LP_NECESSARY, *fresh())
             assert (code_simple == FILLS) == simple[a, u]
             want = FILLS if simple[a, u] else (NEEDS_LP if nec[a, u] else MISSES)
             assert code == want
@@ -80,3 +84,44 @@ def test_batched_candidates_answer_as_one_by_one(beer_can_r5):
             for k in range(len(cand))
         ]
         assert batch.tolist() == single, inclusion
+
+
+@pytest.mark.parametrize("r", [0.0, 5.0])
+def test_compiled_growth_equals_the_level_loop(beer_can_r5, r):
+    # the simple test's one-call growth (grow_simple) against the Python level loop, which the
+    # other tests and a progress callback use: the same regions, candidates and cache
+    if r == 0.0:
+        v = _vector("beer_can", 0.0)
+        p = build_prototype(
+            reference_surface("beer_can"), v["centers"], mu=v["mu"],
+            cone_edges=v["cone_edges"], patch_radius=0.0, tws_radius=v["tws_radius"],
+        )  # fmt: skip
+    else:
+        v, p = beer_can_r5
+    for f in range(len(p.centers)):
+        a, b = _FingerGrower(p, f, "simple", None, {}), _FingerGrower(p, f, "simple", None, {})
+        ra, na = a.grow()
+        rb, nb = b._grow_levels(None, 256)
+        assert ra.tolist() == rb.tolist() == v["regions"][f]
+        assert na == nb
+        assert a.stats.simple == b.stats.simple
+
+
+def test_zone_centres_decide_as_full_scans(beer_can_r5):
+    # after a growth the zones have centres (eval_pair stops a scan early when the centre's
+    # margins prove the remaining rows met); a fresh scan of every row agrees on every pair
+    v, p = beer_can_r5
+    g = _FingerGrower(p, 2, "simple", None, {})
+    g.grow()
+    assert (g.cen[:, 6] > 0).sum() > 0.5 * g.nz  # most zones got a centre
+    rows = np.flatnonzero(g.row_of >= 0)
+    rng = np.random.default_rng(5)
+    n_fills = 0
+    for s in rng.choice(rows, 60, replace=False).tolist():
+        for u in range(g.nz):
+            args = (g.W, g.ZA, g.Zr, g.zptr, s, u, 0.0, SIMPLE)
+            with_centre = eval_pair(*args, g.cen.copy(), g.suf.copy())
+            fresh = eval_pair(*args, np.zeros((g.nz, 8)), np.empty(len(g.Zr)))
+            assert with_centre == fresh
+            n_fills += fresh == FILLS
+    assert n_fills > 100
