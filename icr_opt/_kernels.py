@@ -409,15 +409,111 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack):  # type: ignore[no-untyped
 
 
 @njit(cache=True, nogil=True)
+def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untyped-def]
+    """``P(s, r)`` for the edge metric: the vertices whose shortest edge path from ``s`` is at most
+    ``limit`` long, by Dijkstra on the symmetric edge graph ``(indptr, indices, data)``. Path
+    lengths are summed as scipy's ``csgraph.dijkstra`` sums them (``d[a] + w(a, z)`` along the
+    path), so the sets are the same. Returns a CSR ``(ptr, idx)``, each row ascending."""
+    S = len(indptr) - 1
+    n = len(seeds)
+    dist = np.full(S, np.inf)
+    done = np.zeros(S, dtype=np.bool_)
+    touched = np.empty(S, dtype=np.int64)
+    heap_d = np.empty(max(16, len(indices) + 1), dtype=np.float64)
+    heap_v = np.empty(max(16, len(indices) + 1), dtype=np.int64)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    idx = np.empty(max(16, 8 * n), dtype=np.int64)
+    for i in range(n):
+        s = seeds[i]
+        nt = 0
+        hn = 0
+        dist[s] = 0.0
+        touched[nt] = s
+        nt += 1
+        heap_d[0] = 0.0
+        heap_v[0] = s
+        hn = 1
+        inside = 0
+        while hn > 0:
+            d = heap_d[0]
+            a = heap_v[0]
+            hn -= 1  # pop: the last entry sifts down from the root
+            if hn > 0:
+                ld = heap_d[hn]
+                lv = heap_v[hn]
+                k = 0
+                while True:
+                    c = 2 * k + 1
+                    if c >= hn:
+                        break
+                    if c + 1 < hn and heap_d[c + 1] < heap_d[c]:
+                        c += 1
+                    if heap_d[c] < ld:
+                        heap_d[k] = heap_d[c]
+                        heap_v[k] = heap_v[c]
+                        k = c
+                    else:
+                        break
+                heap_d[k] = ld
+                heap_v[k] = lv
+            if done[a] or d > dist[a]:
+                continue
+            done[a] = True
+            inside += 1
+            for t in range(indptr[a], indptr[a + 1]):
+                z = indices[t]
+                if done[z]:
+                    continue
+                nd = d + data[t]
+                if nd <= limit and nd < dist[z]:
+                    if dist[z] == np.inf:
+                        touched[nt] = z
+                        nt += 1
+                    dist[z] = nd
+                    if hn >= len(heap_d):  # more pushes than edges cannot happen; be safe
+                        heap_d = np.concatenate((heap_d, np.empty(len(heap_d))))
+                        heap_v = np.concatenate((heap_v, np.empty(len(heap_v), np.int64)))
+                    k = hn  # push: sift up
+                    hn += 1
+                    while k > 0:
+                        par = (k - 1) // 2
+                        if heap_d[par] > nd:
+                            heap_d[k] = heap_d[par]
+                            heap_v[k] = heap_v[par]
+                            k = par
+                        else:
+                            break
+                    heap_d[k] = nd
+                    heap_v[k] = z
+        start = ptr[i]
+        if start + inside > len(idx):
+            grown = np.empty(max(2 * len(idx), start + inside), dtype=np.int64)
+            grown[:start] = idx[:start]
+            idx = grown
+        m = 0
+        for q in range(nt):
+            z = touched[q]
+            if done[z]:
+                idx[start + m] = z
+                m += 1
+            dist[z] = np.inf
+            done[z] = False
+        idx[start : start + m] = np.sort(idx[start : start + m])
+        ptr[i + 1] = start + m
+    return ptr, idx[: ptr[n]]
+
+
+@njit(cache=True, nogil=True)
 def grow_simple(  # type: ignore[no-untyped-def]
-    indptr, indices, V, valid, start, r, W, ZA, Zr, zptr, slack, code, row_of, n_rows,
-    witness, order, counts, cen, suf,
+    indptr, indices, data, V, valid, start, r, edge, W, ZA, Zr, zptr, slack, code, row_of,
+    n_rows, witness, order, counts, cen, suf,
 ):  # fmt: skip
     """Algorithm 1 with the simple test for one finger, every BFS level in compiled code.
 
     The same level-synchronous growth as :meth:`icr_opt.regions._FingerGrower.grow` (each level's
     candidates ascending, the same patches and the same cache), for patches of radius 0
-    (``r == 0``) or of the Euclidean metric. ``code`` (rows allocated through ``row_of``) grows as
+    (``r == 0``), of the edge metric (``edge``, radius ``r`` already widened by the relative
+    tolerance) or of the Euclidean one. ``code`` (rows allocated through ``row_of``) grows as
     needed. Returns the region (ascending), the number of candidates tested, ``code`` and the
     number of its rows in use.
     """
@@ -457,7 +553,10 @@ def grow_simple(  # type: ignore[no-untyped-def]
                 pptr = np.arange(ns + 1, dtype=np.int64)
                 pidx = seeds.copy()
             else:
-                ptr0, idx0 = euclidean_patches(indptr, indices, V, seeds, r)
+                if edge:
+                    ptr0, idx0 = edge_patches(indptr, indices, data, seeds, r)
+                else:
+                    ptr0, idx0 = euclidean_patches(indptr, indices, V, seeds, r)
                 pptr = np.zeros(ns + 1, dtype=np.int64)
                 pidx = np.empty(len(idx0), dtype=np.int64)
                 m = 0

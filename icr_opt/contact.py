@@ -217,10 +217,14 @@ def patch_lists(
     metric: str = "edge",
     valid: np.ndarray | None = None,
     chunk: int = 64,
+    symmetric: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The patches of :func:`compute_patches` as bare CSR arrays ``(indptr, indices)``, int64.
 
     Row ``i`` (``indices[indptr[i] : indptr[i + 1]]``) is ``P(seeds[i], r)``, ascending.
+    ``symmetric=True`` promises that ``graph`` equals its transpose (as
+    :func:`icr_opt.surface.edge_graph` builds it); the edge metric then runs the compiled
+    Dijkstra (:func:`icr_opt._kernels.edge_patches`, the same sets as scipy's, faster).
     """
     seeds = np.asarray(seeds, dtype=np.int64).ravel()
     if not (np.isfinite(r) and r >= 0):
@@ -229,7 +233,14 @@ def patch_lists(
         raise InputError(f"patch metric must be 'edge' or 'euclidean', not {metric!r}")
     if r == 0:
         return np.arange(len(seeds) + 1, dtype=np.int64), seeds.copy()
-    if metric == "edge":
+    if metric == "edge" and symmetric:
+        from ._kernels import edge_patches
+
+        ptr, idx = edge_patches(
+            graph.indptr.astype(np.int64), graph.indices.astype(np.int64),
+            graph.data.astype(np.float64), seeds, float(r * (1.0 + tol.patch_relative)),
+        )  # fmt: skip
+    elif metric == "edge":
         limit = r * (1.0 + tol.patch_relative)
         rows: list[np.ndarray] = []
         for start in range(0, len(seeds), chunk):

@@ -389,8 +389,9 @@ class _FingerGrower:
             out[ok] = True
             return out
         pptr, pidx = patch_lists(
-            surf.graph, surf.vertices, Cv, p.patch_radius, p.patch_metric, surf.valid
-        )
+            surf.graph, surf.vertices, Cv, p.patch_radius, p.patch_metric, surf.valid,
+            symmetric=True,
+        )  # fmt: skip
         self._rows(np.unique(pidx))
         mode = {"simple": SIMPLE, "exact": LP_NECESSARY}.get(self.inclusion, LP)
         uncovered = np.zeros((len(Cv), self.nz), dtype=bool)
@@ -414,12 +415,7 @@ class _FingerGrower:
 
     # -- Algorithm 1 -------------------------------------------------------------------------
     def grow(self, progress: ProgressFn | None = None, chunk: int = 256) -> tuple[np.ndarray, int]:
-        p = self.p
-        if (
-            self.inclusion == "simple"
-            and progress is None
-            and (p.patch_radius == 0 or p.patch_metric == "euclidean")
-        ):
+        if self.inclusion == "simple" and progress is None:
             return self._grow_compiled()
         return self._grow_levels(progress, chunk)
 
@@ -429,10 +425,13 @@ class _FingerGrower:
         from ._kernels import grow_simple
 
         surf = self.p.surface
-        indptr, indices, V = _graph_arrays(surf)
+        indptr, indices, data, V = _graph_arrays(surf)
+        edge = self.p.patch_metric == "edge"
+        r = float(self.p.patch_radius)
+        if edge:  # the tolerance of compute_patches
+            r *= 1.0 + tol.patch_relative
         region, n_tested, self.code, self.n_rows = grow_simple(
-            indptr, indices, V, surf.valid, int(self.p.centers[self.f]),
-            float(self.p.patch_radius), self.W, self.ZA, self.Zr, self.zptr,
+            indptr, indices, data, V, surf.valid, int(self.p.centers[self.f]), r, edge, self.W, self.ZA, self.Zr, self.zptr,
             float(tol.zone_slack), self.code, self.row_of, self.n_rows, self.witness,
             self.order, self.counts, self.cen, self.suf,
         )  # fmt: skip
@@ -483,9 +482,9 @@ class _FingerGrower:
         return nb
 
 
-def _graph_arrays(surface: Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The edge graph's CSR arrays as int64 and the vertices as contiguous float64, cached on
-    the surface (the compiled growth reads them)."""
+def _graph_arrays(surface: Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The edge graph's CSR arrays (int64 indices, float64 lengths) and the vertices as
+    contiguous float64, cached on the surface (the compiled growth reads them)."""
     g = surface.graph
     key = (id(g), id(surface.vertices))
     cache = surface.__dict__.setdefault("_graph_arrays", {})
@@ -494,6 +493,7 @@ def _graph_arrays(surface: Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray]
         cache[key] = (
             np.ascontiguousarray(g.indptr, dtype=np.int64),
             np.ascontiguousarray(g.indices, dtype=np.int64),
+            np.ascontiguousarray(g.data, dtype=np.float64),
             np.ascontiguousarray(surface.vertices, dtype=np.float64),
         )
     return cache[key]

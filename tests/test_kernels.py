@@ -125,3 +125,29 @@ def test_zone_centres_decide_as_full_scans(beer_can_r5):
             assert with_centre == fresh
             n_fills += fresh == FILLS
     assert n_fills > 100
+
+
+def test_compiled_edge_patches_equal_scipy_dijkstra():
+    from icr_opt.datasets import load_surface
+
+    s = load_surface("builtin:cup")
+    seeds = np.random.default_rng(0).choice(len(s.vertices), 200, replace=False)
+    for r in (1.0, 3.0, 6.0, 25.0):
+        want = patch_lists(s.graph, s.vertices, seeds, r, "edge", s.valid)
+        got = patch_lists(s.graph, s.vertices, seeds, r, "edge", s.valid, symmetric=True)
+        assert np.array_equal(want[0], got[0]) and np.array_equal(want[1], got[1]), r
+
+
+def test_compiled_growth_equals_the_level_loop_edge_metric():
+    from icr_opt.datasets import load_surface
+    from icr_opt.objects import prototype_grasp
+
+    s = load_surface("builtin:cup")
+    for r in (0.0, 6.0):
+        p = build_prototype(s, prototype_grasp("cup"), mu=1.0, alpha=0.56, patch_radius=r)
+        for f in range(len(p.centers)):
+            a = _FingerGrower(p, f, "simple", None, {})
+            b = _FingerGrower(p, f, "simple", None, {})
+            ra, na = a.grow()
+            rb, nb = b._grow_levels(None, 256)
+            assert ra.tolist() == rb.tolist() and na == nb, (r, f)
