@@ -4,7 +4,7 @@ Five anthropomorphic 4-finger grasps on the cup (the built-in prototype and four
 the same way from shifted finger targets), patch radius r from 1 to 10 mm (mu = 1, alpha = 0.56,
 L = 8). Every run is timed by phase as ``compute_regions`` reports it (prepare = cones and
 patches, hull = qhull and the H-representation, zones, regions = Algorithm 1's growth), next to
-the floor: qhull alone on the same wrench set, ``ConvexHull(W, qhull_options="Qt Qx")``. Peak
+the floor: qhull alone on the same wrench set with the pipeline's options (``Qt Q0``). Peak
 memory is measured on a second, untimed pass of the first grasp (tracemalloc: numpy's buffers,
 not qhull's own C heap), and the process's max RSS is recorded.
 
@@ -49,7 +49,7 @@ def cup_grasps(n: int) -> list[np.ndarray]:
 
 def qhull_floor(W: np.ndarray, repeats: int = 1) -> float:
     """qhull alone on the wrench set (the least any hull-based method must spend), with the
-    options the pipeline ends up using: ``Qt Qx``, or the retry options after a topology error
+    options the pipeline ends up using: ``Qt Q0``, or the retry options after a precision error
     (:data:`icr_opt.hull.RETRY_OPTIONS`), whose failed attempt is part of the floor too."""
     from scipy.spatial import ConvexHull, QhullError
 

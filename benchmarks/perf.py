@@ -2,8 +2,9 @@
 
 For each case of ``vectors.json`` with the ``simple`` test (the icrcpp profile), it times
 
-- the **floor**: scipy's qhull alone on the very wrench set the pipeline hulls (``Qt Qx``, the
-  options the pipeline uses; ``Q0 Qt`` beside it for reference);
+- the **floor**: scipy's qhull alone on the very wrench set the pipeline hulls, with the options
+  the pipeline uses (``Q0 Qt``, the options issue 6 names; scipy's default ``Qt Qx`` beside it
+  for reference, reported as ``floor_qx_s``);
 - the **total** of ``compute_regions`` (patches, hull, zones, Algorithm 1), ``simple``;
 - the same with ``exact`` on the fastest correct LP backend (``daqp``, else ``highs``);
 
@@ -76,7 +77,7 @@ with open("/proc/self/clear_refs", "w") as fh:  # reset the high-water mark VmHW
     fh.write("5")
 base = status("VmRSS")
 if sys.argv[3] == "hull":
-    ConvexHull(Wg, qhull_options="Qt Qx")
+    ConvexHull(Wg, qhull_options="Q0 Qt")
 elif sys.argv[3] == "pipeline":
     compute_regions(s, v["centers"], patch_radius=v["patch_radius"], parallel=False, **kw)
 peak = status("VmHWM")
@@ -126,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
             mu=v["mu"], cone_edges=v["cone_edges"], patch_radius=v["patch_radius"],
             tws_radius=v["tws_radius"],
         )  # fmt: skip
-        t_simple, t_exact, t_floor, t_q0 = [], [], [], []
+        t_simple, t_exact, t_floor, t_qx = [], [], [], []
         phases: dict[str, list[float]] = {}
         res = None
         for _ in range(repeats):
@@ -137,11 +138,11 @@ def main(argv: list[str] | None = None) -> int:
                 phases.setdefault(k, []).append(x)
             Wg = res.prototype.gws.W
             t = time.perf_counter()
-            ConvexHull(Wg, qhull_options="Qt Qx")
+            ConvexHull(Wg, qhull_options="Q0 Qt")
             t_floor.append(time.perf_counter() - t)
             t = time.perf_counter()
-            ConvexHull(Wg, qhull_options="Q0 Qt")
-            t_q0.append(time.perf_counter() - t)
+            ConvexHull(Wg, qhull_options="Qt Qx")
+            t_qx.append(time.perf_counter() - t)
             t = time.perf_counter()
             ex = compute_regions(surf, v["centers"], inclusion="exact", solver=lp, **kw)
             t_exact.append(time.perf_counter() - t)
@@ -152,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
             "wrenches": len(res.prototype.gws.W),
             "facets": res.prototype.gws.n_simplices,
             "floor_s": median(t_floor),
-            "floor_q0_s": median(t_q0),
+            "floor_qx_s": median(t_qx),
             "total_s": median(t_simple),
             "ratio": median(t_simple) / median(t_floor),
             **{f"{k}": median(x) for k, x in phases.items() if k != "total_s"},
