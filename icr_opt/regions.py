@@ -221,6 +221,12 @@ class _FingerGrower:
         self.suf = np.empty(len(self.Zr), dtype=np.float64)
         self.stats = InclusionStats()
 
+    def release(self) -> None:
+        """Drop the zone copies (``ZA``, ``Zr``, ``Zf``, ``suf``) once the region is grown, so
+        that finished fingers do not add to the peak memory of those still growing."""
+        empty = np.zeros(0)
+        self.ZA, self.Zr, self.Zf, self.suf = np.zeros((0, 6)), empty, np.zeros(0, np.int64), empty
+
     # -- the (point, zone) tables --------------------------------------------------------------
     def _rows(self, pts: np.ndarray) -> np.ndarray:
         """Table rows of points ``pts``, allocating rows for points not seen before."""
@@ -634,7 +640,9 @@ def grow_regions(
 
     def run(f: int) -> tuple[_FingerGrower, tuple[np.ndarray, int]]:
         g = _FingerGrower(proto, f, inclusion, solver, opts, fallback_solver)
-        return g, g.grow(progress)
+        out = g.grow(progress)
+        g.release()  # the finger's copy of its zones is not needed after its growth
+        return g, out
 
     if parallel is None:  # threads pay only when there is work: not for point-contact GWSs
         parallel = (os.cpu_count() or 1) > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
