@@ -4,7 +4,8 @@ Five anthropomorphic 4-finger grasps on the cup (the built-in prototype and four
 the same way from shifted finger targets), patch radius r from 1 to 10 mm (mu = 1, alpha = 0.56,
 L = 8). Every run is timed by phase as ``compute_regions`` reports it (prepare = cones and
 patches, hull = qhull and the H-representation, zones, regions = Algorithm 1's growth), next to
-the floor: qhull alone on the same wrench set with the pipeline's options (``Qt Q0``). Peak
+the floor: qhull alone on the same wrench set with the pipeline's options (the cup's ``paper``
+profile: ``Qt Qx``). Peak
 memory is measured on a second, untimed pass of the first grasp (tracemalloc: numpy's buffers,
 not qhull's own C heap), and the process's max RSS is recorded.
 
@@ -47,18 +48,21 @@ def cup_grasps(n: int) -> list[np.ndarray]:
     return out
 
 
-def qhull_floor(W: np.ndarray, repeats: int = 1) -> float:
+def qhull_floor(W: np.ndarray, repeats: int = 1, options: str | None = None) -> float:
     """qhull alone on the wrench set (the least any hull-based method must spend), with the
-    options the pipeline ends up using: ``Qt Q0``, or the retry options after a precision error
+    options the pipeline ends up using (``options``, default the profile-free default of
+    :data:`icr_opt.hull.QHULL_OPTIONS`), or the retry options after a precision error
     (:data:`icr_opt.hull.RETRY_OPTIONS`), whose failed attempt is part of the floor too."""
     from scipy.spatial import ConvexHull, QhullError
 
     from icr_opt.hull import QHULL_OPTIONS, RETRY_OPTIONS
 
+    first = QHULL_OPTIONS if options is None else options
+
     def hull() -> None:
-        for options in (QHULL_OPTIONS, *RETRY_OPTIONS):
+        for opts in dict.fromkeys((first, *RETRY_OPTIONS)):
             try:
-                ConvexHull(W, qhull_options=f"Qt {options}")
+                ConvexHull(W, qhull_options=f"Qt {opts}")
                 return
             except QhullError:
                 continue
@@ -110,7 +114,7 @@ def run(
                 **{k: t[k] for k in PHASES},
                 "total_s": t["total_s"],
                 "wall_s": wall,
-                "qhull_s": qhull_floor(p.gws.W),
+                "qhull_s": qhull_floor(p.gws.W, options=p.surface.conventions.qhull),
                 "peak_mb": math.nan,
                 "error": "",
             }

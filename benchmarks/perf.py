@@ -3,8 +3,8 @@
 For each case of ``vectors.json`` with the ``simple`` test (the icrcpp profile), it times
 
 - the **floor**: scipy's qhull alone on the very wrench set the pipeline hulls, with the options
-  the pipeline uses (``Q0 Qt``, the options issue 6 names; scipy's default ``Qt Qx`` beside it
-  for reference, reported as ``floor_qx_s``);
+  the pipeline uses (the ``icrcpp`` profile's ``Q0 Qt``, the options issue 6 names for icrcpp;
+  scipy's default ``Qt Qx`` beside it for reference, reported as ``floor_qx_s``);
 - the **total** of ``compute_regions`` (patches, hull, zones, Algorithm 1), ``simple``;
 - the same with ``exact`` on the fastest correct LP backend (``daqp``, else ``highs``);
 

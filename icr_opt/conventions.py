@@ -9,6 +9,8 @@ normals             ``faces``: minus trimesh's       ``file``: the stored vertex
                     area-weighted vertex normals     already pointing inward
 centre wrench       no                               yes (the normal force comes first)
 patch metric        ``edge`` (eq. 7)                 ``euclidean``
+qhull options       ``Qx`` (scipy's default)         ``Q0`` (icrcpp's; ``Qx`` after a
+                                                     precision error)
 ==================  ===============================  =====================================
 
 Every choice is also its own option: ``Conventions.from_profile("icrcpp", patch_metric="edge")``.
@@ -39,6 +41,7 @@ class Conventions:
     normals: str = "faces"  # "faces" or "file"
     center_wrench: bool = False
     patch_metric: str = "edge"  # "edge" or "euclidean"
+    qhull: str = "Qx"  # the GWS hull's qhull options (with "Qt"); see icr_opt.hull
 
     def __post_init__(self) -> None:
         if self.normals not in ("faces", "file"):
@@ -47,6 +50,8 @@ class Conventions:
             raise InputError(
                 f"patch metric must be 'edge' or 'euclidean', not {self.patch_metric!r}"
             )
+        if not isinstance(self.qhull, str):
+            raise InputError(f"qhull options must be a string, not {self.qhull!r}")
         if not (isinstance(self.origin, str) and self.origin in ("centroid", "zero")):
             object.__setattr__(self, "origin", parse_origin(self.origin))
 
@@ -89,6 +94,6 @@ def parse_origin(value: Any) -> Any:
 
 
 PROFILES: dict[str, Conventions] = {
-    "paper": Conventions("paper", "centroid", "faces", False, "edge"),
-    "icrcpp": Conventions("icrcpp", "zero", "file", True, "euclidean"),
+    "paper": Conventions("paper", "centroid", "faces", False, "edge", "Qx"),
+    "icrcpp": Conventions("icrcpp", "zero", "file", True, "euclidean", "Q0"),
 }

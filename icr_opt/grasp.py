@@ -100,7 +100,7 @@ def grasp_spaces(
             stacklevel=3,
         )
     t1 = time.perf_counter()
-    gws_I = compute_wrench_space(*wrench_matrix(W, I))
+    gws_I = compute_wrench_space(*wrench_matrix(W, I), qhull_options=conv.qhull)
     if require_force_closure and not gws_I.force_closure:
         why = (
             f"its wrenches are flat (affine rank < 6, linear rank {gws_I.rank})"
@@ -114,6 +114,6 @@ def grasp_spaces(
         from .guard import check_hull_size
 
         check_hull_size(len(grasp) * model.n_wrenches, max_facets)
-        gws = compute_wrench_space(*wrench_matrix(W, grasp))
+        gws = compute_wrench_space(*wrench_matrix(W, grasp), qhull_options=conv.qhull)
     timings = {"prepare_s": t1 - t0, "hull_s": time.perf_counter() - t1}
     return GraspSpaces(I, model, r, metric, W, pt, grasp, gws_I, gws, timings)

@@ -17,13 +17,15 @@ from .tolerances import tol
 
 __all__ = ["WrenchSpace", "compute_wrench_space", "affine_rank", "linear_rank"]
 
-#: qhull options: ``Q0`` (no pre-merging; ``Qt`` is always on in scipy), the options icrcpp's hull
-#: is timed with in issue 6. On the reference models it gives the very facets of scipy's default
-#: ``Qx`` (exact pre-merges) 15-20 % faster, because our own merge of coplanar facets follows.
-QHULL_OPTIONS = "Q0"
-#: Tried in turn when qhull stops with a precision or topology error: scipy's default ``Qx``
-#: (pre-merges), then ``Qx Q12``, which allows the wide merge of QH6271 ("wide merge due to
-#: dupridge", seen on nearly coplanar patch wrenches), as qhull suggests.
+#: qhull options by default: scipy's for dimension > 4 (``Qx``, exact pre-merges; ``Qt`` is always
+#: on). The ``icrcpp`` convention profile uses ``Q0`` (no pre-merging), as icrcpp does: on the
+#: reference models it gives the very facets of ``Qx`` 15-20 % faster (our own merge of coplanar
+#: facets follows), but on meshes with flat regions, such as the built-in cup, it stops with a
+#: precision error after most of the work.
+QHULL_OPTIONS = "Qx"
+#: Tried in turn (those not already tried) when qhull stops with a precision or topology error:
+#: ``Qx`` (pre-merges), then ``Qx Q12``, which allows the wide merge of QH6271 ("wide merge due
+#: to dupridge", seen on nearly coplanar patch wrenches), as qhull suggests.
 RETRY_OPTIONS = ("Qx", "Qx Q12")
 #: Odd multipliers of the row hash in :func:`icr_opt._kernels.normalize_and_hash`.
 _MIX = np.random.default_rng(0x1C4).integers(1, 2**62, size=7, dtype=np.int64) | 1
@@ -173,7 +175,7 @@ def compute_wrench_space(
     if m < 7 or affine_rank(W) < 6:
         return flat()
     hull = None
-    for options in (qhull_options, *RETRY_OPTIONS):
+    for options in dict.fromkeys((qhull_options, *RETRY_OPTIONS)):
         try:
             hull = ConvexHull(W, qhull_options=options)
             break
