@@ -108,7 +108,7 @@ def grasp_spaces(
             else "the origin is not strictly inside its GWS"
         )
         raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
-    if r == 0:
+    if r == 0 or len(grasp) == len(I):  # every patch is its centre alone: the same hull
         gws = gws_I
     else:  # say what the hull costs, refuse one over max_facets (guard.py)
         from .guard import check_hull_size
