@@ -11,7 +11,7 @@ For each case of ``vectors.json`` with the ``simple`` test (the icrcpp profile),
 and reports medians, ``total / floor``, ``exact / simple`` and whether the regions equal the
 reference vector. Peak memory is measured in fresh subprocesses (Linux ``VmHWM``, reset after
 the set-up through ``/proc/self/clear_refs``): qhull alone
-versus the whole pipeline, each as the rise above the same baseline (imports, surface, compiled
+versus the whole pipeline (fingers in threads, the default), each as the rise above the same baseline (imports, surface, compiled
 kernels and the wrench set, set up identically in both).
 
     python -m benchmarks.perf                 # every case, 5 repeats, memory (a few minutes)
@@ -79,7 +79,7 @@ base = status("VmRSS")
 if sys.argv[3] == "hull":
     ConvexHull(Wg, qhull_options="Q0 Qt")
 elif sys.argv[3] == "pipeline":
-    compute_regions(s, v["centers"], patch_radius=v["patch_radius"], parallel=False, **kw)
+    compute_regions(s, v["centers"], patch_radius=v["patch_radius"], **kw)  # default threads
 peak = status("VmHWM")
 print(json.dumps({"base_mb": base / 1024, "above_base_mb": (peak - base) / 1024}))
 """
