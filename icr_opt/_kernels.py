@@ -409,6 +409,33 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack):  # type: ignore[no-untyped
 
 
 @njit(cache=True, nogil=True)
+def _sift(heap_d, heap_v, hn, k, key, val, up):  # type: ignore[no-untyped-def]
+    """Place ``(key, val)`` at slot ``k`` of the binary min-heap ``heap_d[:hn]`` (values in
+    ``heap_v``), moving it toward the root (``up``, a push at ``k = hn``) or toward the leaves
+    (a pop, with the last entry placed at the root)."""
+    while True:
+        if up:
+            if k == 0:
+                break
+            c = (k - 1) // 2
+            if not heap_d[c] > key:
+                break
+        else:
+            c = 2 * k + 1
+            if c >= hn:
+                break
+            if c + 1 < hn and heap_d[c + 1] < heap_d[c]:
+                c += 1
+            if not heap_d[c] < key:
+                break
+        heap_d[k] = heap_d[c]
+        heap_v[k] = heap_v[c]
+        k = c
+    heap_d[k] = key
+    heap_v[k] = val
+
+
+@njit(cache=True, nogil=True)
 def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untyped-def]
     """``P(s, r)`` for the edge metric: the vertices whose shortest edge path from ``s`` is at most
     ``limit`` long, by Dijkstra on the symmetric edge graph ``(indptr, indices, data)``. Path
@@ -439,23 +466,7 @@ def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untype
             a = heap_v[0]
             hn -= 1  # pop: the last entry sifts down from the root
             if hn > 0:
-                ld = heap_d[hn]
-                lv = heap_v[hn]
-                k = 0
-                while True:
-                    c = 2 * k + 1
-                    if c >= hn:
-                        break
-                    if c + 1 < hn and heap_d[c + 1] < heap_d[c]:
-                        c += 1
-                    if heap_d[c] < ld:
-                        heap_d[k] = heap_d[c]
-                        heap_v[k] = heap_v[c]
-                        k = c
-                    else:
-                        break
-                heap_d[k] = ld
-                heap_v[k] = lv
+                _sift(heap_d, heap_v, hn, 0, heap_d[hn], heap_v[hn], False)
             if done[a] or d > dist[a]:
                 continue
             done[a] = True
@@ -473,18 +484,8 @@ def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untype
                     if hn >= len(heap_d):  # more pushes than edges cannot happen; be safe
                         heap_d = np.concatenate((heap_d, np.empty(len(heap_d))))
                         heap_v = np.concatenate((heap_v, np.empty(len(heap_v), np.int64)))
-                    k = hn  # push: sift up
+                    _sift(heap_d, heap_v, hn, hn, nd, z, True)  # push: sift up
                     hn += 1
-                    while k > 0:
-                        par = (k - 1) // 2
-                        if heap_d[par] > nd:
-                            heap_d[k] = heap_d[par]
-                            heap_v[k] = heap_v[par]
-                            k = par
-                        else:
-                            break
-                    heap_d[k] = nd
-                    heap_v[k] = z
         start = ptr[i]
         if start + inside > len(idx):
             grown = np.empty(max(2 * len(idx), start + inside), dtype=np.int64)
