@@ -344,7 +344,7 @@ def finger_zones(fptr, fidx, by_room, zone_local, deg, A, rho, with_facets):  # 
 
 
 @njit(cache=True, nogil=True)
-def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack):  # type: ignore[no-untyped-def]
+def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band):  # type: ignore[no-untyped-def]
     """Proposition 1 for point ``s`` and finger zone ``u``, as far as it goes without a solver.
 
     Returns ``(answer, C, rho)``. ``answer`` is ``MISSES`` when the necessary test fails (some
@@ -405,6 +405,12 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack):  # type: ignore[no-untyped
                     break
             if ok:
                 return FILLS, C, rho
+    if band >= 0.0:
+        lo, hi = game_bounds(C, rho, 50 * (m + K))
+        if lo >= 0.0:
+            return LP_FILLS, C, rho
+        if hi < -band:
+            return LP_MISSES, C, rho
     return NEEDS_LP, C, rho
 
 
@@ -504,51 +510,107 @@ def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untype
     return ptr, idx[: ptr[n]]
 
 
-@njit(cache=True, nogil=True)
-def grow_simple(  # type: ignore[no-untyped-def]
-    indptr, indices, data, V, valid, start, r, edge, W, ZA, Zr, zptr, slack, code, row_of,
-    n_rows, witness, order, counts, cen, suf,
-):  # fmt: skip
-    """Algorithm 1 with the simple test for one finger, every BFS level in compiled code.
+#: ``grow`` statuses: the region is complete; some pairs of the current level need a solver.
+DONE, PENDING = 0, 1
 
-    The same level-synchronous growth as :meth:`icr_opt.regions._FingerGrower.grow` (each level's
-    candidates ascending, the same patches and the same cache), for patches of radius 0
-    (``r == 0``), of the edge metric (``edge``, radius ``r`` already widened by the relative
-    tolerance) or of the Euclidean one. ``code`` (rows allocated through ``row_of``) grows as
-    needed. Returns the region (ascending), the number of candidates tested, ``code`` and the
-    number of its rows in use.
+
+@njit(cache=True, nogil=True)
+def _lp_stage(W, ZA, Zr, Zf, zptr, slack, band, c, pptr, pidx, row_of, code, uncovered, pend,
+              n_pend, counts):  # fmt: skip
+    """The LP stage of candidate ``c`` (``exact``): every zone no point of the patch fills by
+    Corollary 1 must be filled by some point's cone (Proposition 1), zones ascending and points
+    in patch order, as :meth:`icr_opt.regions._FingerGrower._zone_fills` does. A pair decided
+    here (necessary test, witness or certificate: :func:`inclusion_rows`) is cached as
+    ``LP_FILLS`` / ``LP_MISSES``; the first pair only a solver can settle goes to ``pend`` and
+    leaves the candidate undecided. Returns ``(passed, n_pend)``."""
+    nz = uncovered.shape[1]
+    for u in range(nz):
+        if not uncovered[c, u]:
+            continue
+        filled = False
+        for t in range(pptr[c], pptr[c + 1]):
+            if code[row_of[pidx[t]], u] >= FILLS:
+                filled = True
+                break
+        if filled:
+            continue
+        for t in range(pptr[c], pptr[c + 1]):
+            s = pidx[t]
+            r = row_of[s]
+            if code[r, u] != NEEDS_LP:
+                continue
+            answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band)
+            if answer == NEEDS_LP:
+                pend[n_pend, 0] = s
+                pend[n_pend, 1] = u
+                return False, n_pend + 1
+            if answer == MISSES:
+                counts[3] += 1
+            elif answer == FILLS:
+                counts[4] += 1
+            else:
+                counts[5] += 1
+            code[r, u] = LP_FILLS if answer == FILLS or answer == LP_FILLS else LP_MISSES
+            if code[r, u] == LP_FILLS:
+                filled = True
+                break
+        if not filled:
+            return False, n_pend
+    return True, n_pend
+
+
+@njit(cache=True, nogil=True)
+def grow(  # type: ignore[no-untyped-def]
+    indptr, indices, data, V, valid, start, r, edge, W, ZA, Zr, Zf, zptr, slack, mode, band,
+    code, row_of, n_rows, witness, order, counts, cen, suf, visited, region, level, mark, st,
+):  # fmt: skip
+    """Algorithm 1 for one finger in compiled code: the ``simple`` test (``mode == SIMPLE``) or
+    ``exact`` (``mode == LP_NECESSARY``, with the LP stage of :func:`_lp_stage`).
+
+    The same level-synchronous growth as :meth:`icr_opt.regions._FingerGrower._grow_levels`
+    (each level's candidates ascending, the same patches and the same cache), for patches of
+    radius 0 (``r == 0``), of the edge metric (``edge``, radius ``r`` already widened by the
+    relative tolerance) or of the Euclidean one. ``code`` (rows allocated through ``row_of``)
+    grows as needed.
+
+    Resumable: the BFS state lives in ``visited``, ``region``, ``level`` (the current level,
+    ascending), ``mark`` and ``st = [n_region, n_level, n_tested, stamp, started]``. When some
+    candidates of a level need a solver, the call returns ``PENDING`` with those pairs
+    ``(point, zone)`` *before* committing the level; the caller caches their answers in
+    ``code`` and calls again, which redoes the level from the cache. ``counts`` gets pairs
+    evaluated [0], zones covered by witnesses [1], candidates passed by Corollary 1 [2], and
+    the LP stage's pairs settled by the necessary test [3], a witness [4] or a certificate [5].
+    Returns ``(status, code, n_rows, pending)``; the region is ``region[:st[0]]`` (unsorted).
     """
-    S = len(indptr) - 1
     nz = len(order)
-    visited = np.zeros(S, dtype=np.bool_)
-    visited[start] = True
-    region = np.empty(S, dtype=np.int64)
-    region[0] = start
-    n_region = 1
-    mark = np.zeros(S, dtype=np.int64)
-    stamp = 0
-    level = np.empty(S, dtype=np.int64)
-    nl = 0
-    for t in range(indptr[start], indptr[start + 1]):
-        z = indices[t]
-        if not visited[z]:
-            visited[z] = True
-            level[nl] = z
-            nl += 1
-    level_sorted = np.sort(level[:nl])
-    n_tested = 0
-    while len(level_sorted) > 0:
-        cand = level_sorted
-        n_tested += len(cand)
-        seeds = np.empty(len(cand), dtype=np.int64)
+    if st[4] == 0:
+        st[4] = 1
+        visited[start] = True
+        region[0] = start
+        st[0] = 1
+        nl = 0
+        for t in range(indptr[start], indptr[start + 1]):
+            z = indices[t]
+            if not visited[z]:
+                visited[z] = True
+                level[nl] = z
+                nl += 1
+        level[:nl] = np.sort(level[:nl])
+        st[1] = nl
+    while st[1] > 0:
+        nl = st[1]
+        seeds = np.empty(nl, dtype=np.int64)
         ns = 0
-        for i in range(len(cand)):
-            if valid[cand[i]]:
-                seeds[ns] = cand[i]
+        for i in range(nl):
+            if valid[level[i]]:
+                seeds[ns] = level[i]
                 ns += 1
         seeds = seeds[:ns]
         passed = np.empty(ns, dtype=np.int64)
         npass = 0
+        pend = np.empty((ns, 2), dtype=np.int64)
+        n_pend = 0
+        n_simple = 0
         if ns > 0:
             if r == 0.0:
                 pptr = np.arange(ns + 1, dtype=np.int64)
@@ -581,9 +643,9 @@ def grow_simple(  # type: ignore[no-untyped-def]
                     n_rows += 1
             uncovered = np.zeros((ns, nz), dtype=np.bool_)
             dead = np.zeros(ns, dtype=np.bool_)
-            stamp = test_candidates(
-                W, ZA, Zr, zptr, slack, SIMPLE, seeds, pptr, pidx, row_of, code, witness,
-                order, mark, stamp, uncovered, dead, counts, cen, suf,
+            st[3] = test_candidates(
+                W, ZA, Zr, zptr, slack, mode, seeds, pptr, pidx, row_of, code, witness,
+                order, mark, st[3], uncovered, dead, counts, cen, suf,
             )  # fmt: skip
             for c in range(ns):
                 ok = True
@@ -592,18 +654,149 @@ def grow_simple(  # type: ignore[no-untyped-def]
                         ok = False
                         break
                 if ok:
+                    n_simple += 1
+                elif mode != SIMPLE and not dead[c]:
+                    ok, n_pend = _lp_stage(
+                        W, ZA, Zr, Zf, zptr, slack, band, c, pptr, pidx, row_of, code,
+                        uncovered, pend, n_pend, counts,
+                    )  # fmt: skip
+                if ok:
                     passed[npass] = seeds[c]
                     npass += 1
+        if n_pend > 0:  # the level is redone once the caller has settled these pairs
+            return PENDING, code, n_rows, pend[:n_pend]
+        counts[2] += n_simple
+        st[2] += nl
         nl = 0
         for i in range(npass):
             a = passed[i]
-            region[n_region] = a
-            n_region += 1
+            region[st[0]] = a
+            st[0] += 1
             for t in range(indptr[a], indptr[a + 1]):
                 z = indices[t]
                 if not visited[z]:
                     visited[z] = True
                     level[nl] = z
                     nl += 1
-        level_sorted = np.sort(level[:nl])
-    return np.sort(region[:n_region]), n_tested, code, n_rows
+        level[:nl] = np.sort(level[:nl])
+        st[1] = nl
+    return DONE, code, n_rows, np.empty((0, 2), dtype=np.int64)
+
+
+@njit(cache=True, nogil=True)
+def game_bounds(C, rho, max_pivots):  # type: ignore[no-untyped-def]
+    """Certified bounds ``lo <= v <= hi`` on ``v = max_{lambda in simplex} min_t (C lambda - rho)_t``,
+    the value of Proposition 1's LP as a matrix game (``v >= 0``: the zone is met).
+
+    A dense simplex on the game's dual, ``max 1'u : A'u <= 1, u >= 0`` with ``A = C - rho 1' + s``
+    shifted positive (``K`` rows, so each pivot costs ``O(K m)``), gives a strategy for each side:
+    ``lambda`` (from the reduced costs of the slacks) and ``y`` (from ``u``). The bounds are then
+    *evaluated*, not taken from the tableau: ``lo = min_t (C lambda - rho)_t`` is met by the convex
+    combination ``lambda`` itself, and ``hi = max_l sum_t y_t (C_tl - rho_t)`` bounds every
+    convex combination (a Farkas certificate when negative). Rounding in the simplex can only
+    loosen them, never make them wrong. Returns ``(lo, hi)``; ``(-inf, inf)`` when the pivot
+    budget runs out.
+    """
+    m, K = C.shape
+    if m == 0:
+        return 0.0, np.inf
+    lo_m = np.inf
+    for t in range(m):
+        for l in range(K):
+            x = C[t, l] - rho[t]
+            if x < lo_m:
+                lo_m = x
+    shift = 1.0 - lo_m
+    n = m + K
+    T = np.empty((K, n), dtype=np.float64)
+    for l in range(K):
+        for t in range(m):
+            T[l, t] = C[t, l] - rho[t] + shift
+        for j in range(K):
+            T[l, m + j] = 1.0 if j == l else 0.0
+    b = np.ones(K, dtype=np.float64)
+    d = np.zeros(n, dtype=np.float64)  # reduced costs of the objective 1'u
+    d[:m] = 1.0
+    basis = np.empty(K, dtype=np.int64)
+    for l in range(K):
+        basis[l] = m + l
+    eps = 1e-12
+    bland = False
+    degenerate = 0
+    done = False
+    for _ in range(max_pivots):
+        q = -1
+        best = eps
+        for j in range(n):
+            if d[j] > best:
+                q = j
+                if bland:
+                    break
+                best = d[j]
+        if q < 0:
+            done = True
+            break
+        p = -1
+        ratio = np.inf
+        for i in range(K):
+            if T[i, q] > 1e-11:
+                r = b[i] / T[i, q]
+                if r < ratio - 1e-14 or (r <= ratio + 1e-14 and p >= 0 and basis[i] < basis[p]):
+                    ratio = r
+                    p = i
+        if p < 0:  # unbounded: impossible for a positive A; give up
+            break
+        if ratio <= 1e-14:
+            degenerate += 1
+            if degenerate > 2 * K:
+                bland = True
+        piv = T[p, q]
+        for j in range(n):
+            T[p, j] /= piv
+        b[p] /= piv
+        for i in range(K):
+            if i != p:
+                f = T[i, q]
+                if f != 0.0:
+                    for j in range(n):
+                        T[i, j] -= f * T[p, j]
+                    b[i] -= f * b[p]
+        f = d[q]
+        for j in range(n):
+            d[j] -= f * T[p, j]
+        basis[p] = q
+    if not done:
+        return -np.inf, np.inf
+    lam = np.empty(K, dtype=np.float64)
+    tot = 0.0
+    for l in range(K):
+        x = -d[m + l]
+        lam[l] = x if x > 0.0 else 0.0
+        tot += lam[l]
+    y = np.zeros(m, dtype=np.float64)
+    ytot = 0.0
+    for i in range(K):
+        if basis[i] < m and b[i] > 0.0:
+            y[basis[i]] = b[i]
+            ytot += b[i]
+    lo = -np.inf
+    if tot > 0.0:
+        lo = np.inf
+        for t in range(m):
+            acc = 0.0
+            for l in range(K):
+                acc += C[t, l] * lam[l]
+            v = acc / tot - rho[t]
+            if v < lo:
+                lo = v
+    hi = np.inf
+    if ytot > 0.0:
+        hi = -np.inf
+        for l in range(K):
+            acc = 0.0
+            for t in range(m):
+                acc += y[t] * (C[t, l] - rho[t])
+            v = acc / ytot
+            if v > hi:
+                hi = v
+    return lo, hi

@@ -64,6 +64,7 @@ JOB_PARAMETERS = frozenset(
         "soft_mu",
         "parallel",
         "fallback_solver",
+        "certify",
     }
 )
 #: Job keys that choose the surface rather than a compute_regions argument.

@@ -142,6 +142,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--fallback-solver", default=None, metavar="NAME",
         help="backend that retries the LPs/SOCPs the solver gives no answer for",
     )  # fmt: skip
+    r.add_argument(
+        "--no-certify", action="store_true",
+        help="send every Proposition 1 LP to the solver (by default a compiled simplex settles "
+        "those it can prove either way)",
+    )  # fmt: skip
 
     sub.add_parser(
         "backends", help="list the solver backends and the problem kinds each solves",
@@ -344,7 +349,7 @@ def cmd_regions(a: argparse.Namespace) -> Finish:
             alpha=None if a.tws_radius is not None else alpha, tws_radius=a.tws_radius,
             inclusion=a.inclusion, solver=a.solver, parallel=not a.no_parallel,
             progress=progress, object_name=a.mesh, max_facets=a.max_facets,
-            fallback_solver=a.fallback_solver,
+            fallback_solver=a.fallback_solver, certify=not a.no_certify,
         )  # fmt: skip
     finally:
         progress.close()

@@ -71,6 +71,10 @@ class InclusionStats:
     witnessed : int
         LPs settled without a solver: an explicit convex combination of the cone's wrenches
         (their centroid or the midpoint of two) lies in the zone (:func:`convex_witness`).
+    certified : int
+        LPs settled without a solver by the compiled simplex (``certify=True``), each with a
+        checked certificate: a convex combination in the zone, or a Farkas vector showing every
+        combination misses it by more than ``tol.lp_certificate``.
     solve_s : float
         Seconds spent in solver calls.
     by_status : dict
@@ -84,6 +88,7 @@ class InclusionStats:
     unsolved: int = 0
     fallback: int = 0
     witnessed: int = 0
+    certified: int = 0
     solve_s: float = 0.0
     by_status: dict[str, int] = field(default_factory=dict)
 
@@ -91,7 +96,7 @@ class InclusionStats:
         """Add ``other``'s counts into this one."""
         for k in (
             "simple", "necessary", "solved", "feasible", "unsolved", "fallback", "witnessed",
-            "solve_s",
+            "certified", "solve_s",
         ):  # fmt: skip
             setattr(self, k, getattr(self, k) + getattr(other, k))
         for k, v in other.by_status.items():

@@ -191,8 +191,10 @@ class _FingerGrower:
         solver: str | None,
         solver_opts: dict,
         fallback_solver: str | None = None,
+        certify: bool = True,
     ) -> None:
         self.p = proto
+        self.certify = certify
         self.f = f
         self.inclusion = inclusion
         self.solver = solver
@@ -324,10 +326,11 @@ class _FingerGrower:
         test, which the kernel ran on the tightest facets only): a convex-combination witness (the centroid
         or a midpoint of the cone's wrenches), else the LP over the zone's facets that some
         wrench violates (the others hold for every convex combination)."""
-        from ._kernels import FILLS, MISSES, inclusion_rows
+        from ._kernels import FILLS, LP_FILLS, LP_MISSES, MISSES, inclusion_rows
 
+        band = float(tol.lp_certificate) if self.certify else -1.0
         answer, C, rho = inclusion_rows(
-            self.W, self.ZA, self.Zr, self.Zf, self.zptr, s, u, float(tol.zone_slack)
+            self.W, self.ZA, self.Zr, self.Zf, self.zptr, s, u, float(tol.zone_slack), band
         )
         if answer == MISSES:
             if self.inclusion == "exact":
@@ -336,6 +339,9 @@ class _FingerGrower:
         if answer == FILLS:
             self.stats.witnessed += 1
             return True
+        if answer == LP_FILLS or answer == LP_MISSES:
+            self.stats.certified += 1
+            return answer == LP_FILLS
         return self._solve_inclusion(C, rho, backend)
 
     def _solve_inclusion(self, C: np.ndarray, rho: np.ndarray, backend: str | None) -> bool:
@@ -421,14 +427,17 @@ class _FingerGrower:
 
     # -- Algorithm 1 -------------------------------------------------------------------------
     def grow(self, progress: ProgressFn | None = None, chunk: int = 256) -> tuple[np.ndarray, int]:
-        if self.inclusion == "simple" and progress is None:
+        compiled = self.inclusion == "simple" or (self.inclusion == "exact" and self.certify)
+        if compiled and progress is None:
             return self._grow_compiled()
         return self._grow_levels(progress, chunk)
 
     def _grow_compiled(self) -> tuple[np.ndarray, int]:
-        """The simple test's growth in one compiled call (:func:`icr_opt._kernels.grow_simple`):
-        the same levels, patches and cache as :meth:`_grow_levels`, without Python per level."""
-        from ._kernels import grow_simple
+        """Algorithm 1 in compiled code (:func:`icr_opt._kernels.grow`): the same levels,
+        patches and cache as :meth:`_grow_levels`, without Python per level. For ``exact`` the
+        kernel settles every LP it can prove; it returns the pairs that need a solver, whose
+        answers are cached here before it resumes."""
+        from ._kernels import DONE, LP_FILLS, LP_MISSES, LP_NECESSARY, MISSES, SIMPLE, grow
 
         surf = self.p.surface
         indptr, indices, data, V = _graph_arrays(surf)
@@ -436,13 +445,34 @@ class _FingerGrower:
         r = float(self.p.patch_radius)
         if edge:  # the tolerance of compute_patches
             r *= 1.0 + tol.patch_relative
-        region, n_tested, self.code, self.n_rows = grow_simple(
-            indptr, indices, data, V, surf.valid, int(self.p.centers[self.f]), r, edge, self.W, self.ZA, self.Zr, self.zptr,
-            float(tol.zone_slack), self.code, self.row_of, self.n_rows, self.witness,
-            self.order, self.counts, self.cen, self.suf,
-        )  # fmt: skip
-        self.stats.simple += len(region) - 1
-        return region, int(n_tested)
+        exact = self.inclusion == "exact"
+        mode = LP_NECESSARY if exact else SIMPLE
+        band = float(tol.lp_certificate)
+        S = len(indptr) - 1
+        visited = np.zeros(S, dtype=np.bool_)
+        region = np.empty(S, dtype=np.int64)
+        level = np.empty(S, dtype=np.int64)
+        st = np.zeros(5, dtype=np.int64)
+        counts = np.zeros(6, dtype=np.int64)
+        while True:
+            status, self.code, self.n_rows, pend = grow(
+                indptr, indices, data, V, surf.valid, int(self.p.centers[self.f]), r, edge,
+                self.W, self.ZA, self.Zr, self.Zf, self.zptr, float(tol.zone_slack), mode, band,
+                self.code, self.row_of, self.n_rows, self.witness, self.order, counts, self.cen,
+                self.suf, visited, region, level, self.mark, st,
+            )  # fmt: skip
+            if status == DONE:
+                break
+            for s, u in pend.tolist():  # close calls: the solver decides, once per pair
+                filled = self._polygon_fills(s, u)
+                self.code[self.row_of[s], u] = LP_FILLS if filled else LP_MISSES
+        self.stats.simple += int(counts[2])
+        self.stats.necessary += int(counts[3])
+        self.stats.witnessed += int(counts[4])
+        self.stats.certified += int(counts[5])
+        if exact:  # pairs the kernel's necessary test decided
+            self.stats.necessary += int((self.code[: self.n_rows] == MISSES).sum())
+        return np.sort(region[: st[0]]), int(st[2])
 
     def _grow_levels(self, progress: ProgressFn | None, chunk: int) -> tuple[np.ndarray, int]:
         """Algorithm 1, one BFS level per batch of :meth:`test` calls (every inclusion test)."""
@@ -626,11 +656,14 @@ def grow_regions(
     parallel: bool | None = None,
     progress: ProgressFn | None = None,
     fallback_solver: str | None = None,
+    certify: bool = True,
 ) -> tuple[list[np.ndarray], list[int], list[InclusionStats], float]:
     """Algorithm 1 for every finger. Returns regions, points tested, stats and seconds.
 
     ``fallback_solver`` names a backend that retries any LP/SOCP the primary ``solver`` gave
     no answer for (see :func:`compute_regions`); it is checked before any work, like ``solver``.
+    ``certify`` lets the compiled simplex settle the clear-cut Proposition 1 LPs (see
+    :func:`compute_regions`).
     """
     solver, fallback_solver = _check_inclusion(
         inclusion, solver, fallback_solver, proto.model.soft_mu
@@ -639,7 +672,7 @@ def grow_regions(
     opts = dict(solver_opts or {})
 
     def run(f: int) -> tuple[_FingerGrower, tuple[np.ndarray, int]]:
-        g = _FingerGrower(proto, f, inclusion, solver, opts, fallback_solver)
+        g = _FingerGrower(proto, f, inclusion, solver, opts, fallback_solver, certify)
         out = g.grow(progress)
         g.release()  # the finger's copy of its zones is not needed after its growth
         return g, out
@@ -676,6 +709,7 @@ def compute_regions(
     object_name: str | None = None,
     max_facets: int | None = None,
     fallback_solver: str | None = None,
+    certify: bool = True,
 ) -> Regions:
     """Independent contact regions of a prototype grasp, end to end.
 
@@ -707,6 +741,15 @@ def compute_regions(
         limit, an inaccurate status). ``stats[f].fallback`` counts the retries. A problem with no
         answer from either counts in ``stats[f].unsolved`` and as not filled, never as
         infeasible.
+    certify : bool
+        Let a compiled simplex settle each Proposition 1 LP it can prove (``exact``, and the
+        polygon LP before each ``coulomb`` SOCP): *filled* when the convex combination it finds
+        meets every facet (the contract's test, no tolerance), *not filled* when its Farkas
+        vector shows every combination missing some facet by more than
+        ``tol.lp_certificate`` (1e-5, ten times DAQP's and Gurobi's feasibility tolerance).
+        Only the closer calls reach ``solver``; ``stats[f].certified`` counts the others.
+        On the reference models every settled LP agrees with DAQP (2,727 LPs compared).
+        ``False`` sends every LP to ``solver``, for comparing backends.
     """
     if alpha is None and tws_radius is None and task is None:
         alpha = 0.5
@@ -719,7 +762,7 @@ def compute_regions(
     )  # fmt: skip
     regions, tested, stats, dt = grow_regions(
         proto, inclusion, solver=used_solver, solver_opts=solver_opts, parallel=parallel,
-        progress=progress, fallback_solver=fallback_solver,
+        progress=progress, fallback_solver=fallback_solver, certify=certify,
     )  # fmt: skip
     timings = dict(proto.timings)
     timings["regions_s"] = dt
@@ -735,6 +778,8 @@ def compute_regions(
     }
     if fallback_solver is not None:
         params["fallback_solver"] = fallback_solver
+    if not certify and inclusion in ("exact", "coulomb"):
+        params["certify"] = False
     return Regions(
         proto, regions, inclusion, used_solver, params, tested, stats, timings,
         object_name or surface.name,

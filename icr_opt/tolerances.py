@@ -27,6 +27,10 @@ class Tolerances:
     zone_slack: float = 0.0
     #: Feasibility tolerance used when reading LP answers (slack on a . w >= rho).
     lp_feasibility: float = 1e-9
+    #: The compiled LP (``certify``) settles a Proposition 1 LP as infeasible only when its Farkas
+    #: vector shows every convex combination missing a facet by more than this; closer calls go
+    #: to the solver, whose own feasibility tolerance (1e-6 for DAQP and Gurobi) decides them.
+    lp_certificate: float = 1e-5
     #: Cross-check: a discrepancy above this between hull and LP fails the check.
     crosscheck: float = 1e-7
 

@@ -162,6 +162,7 @@ def _vector(inclusion: str) -> dict:
 def _grow(**kw: Any):
     v = _vector("exact")
     kw.setdefault("solver", "highs")  # the backend the fakes replace (the default may be daqp)
+    kw.setdefault("certify", False)  # every LP to the (faked) solver, none to the certificates
     return compute_regions(
         reference_surface("RedCup_5k"),
         v["centers"],

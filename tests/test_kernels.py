@@ -151,3 +151,99 @@ def test_compiled_growth_equals_the_level_loop_edge_metric():
             ra, na = a.grow()
             rb, nb = b._grow_levels(None, 256)
             assert ra.tolist() == rb.tolist() and na == nb, (r, f)
+
+
+# --- the compiled LP (game_bounds) and the compiled exact growth -------------------------------
+
+
+def _game_value(C: np.ndarray, rho: np.ndarray) -> float:
+    """``max_{lambda in simplex} min_t (C lambda - rho)_t`` by HiGHS (an independent LP)."""
+    from scipy.optimize import linprog
+
+    m, K = C.shape
+    res = linprog(
+        np.r_[np.zeros(K), -1.0], A_ub=np.c_[-C, np.ones(m)], b_ub=-rho,
+        A_eq=np.r_[np.ones(K), 0.0][None], b_eq=[1.0], bounds=[(0, None)] * K + [(None, None)],
+        method="highs",
+    )  # fmt: skip
+    assert res.status == 0
+    return float(-res.fun)
+
+
+def test_game_bounds_bracket_the_lp_value_tightly():
+    # random games, and degenerate ones (integer data, every row twice: ties in every ratio test)
+    from icr_opt._kernels import game_bounds
+
+    rng = np.random.default_rng(0)
+    for trial in range(600):
+        m, K = int(rng.integers(1, 60)), int(rng.integers(2, 12))
+        C = rng.normal(size=(m, K))
+        rho = 0.5 * rng.normal(size=m) + 0.5 * rng.normal()
+        if trial % 3 == 0:
+            C, rho = np.vstack([np.round(C)] * 2), np.concatenate([np.round(rho)] * 2)
+        lo, hi = game_bounds(C, rho, 10_000)
+        v = _game_value(C, rho)
+        assert lo <= v + 1e-9 and v - 1e-9 <= hi and hi - lo <= 1e-9, (trial, lo, v, hi)
+
+
+def test_game_bounds_certificates_hold_by_themselves():
+    # lo is met by an explicit convex combination; hi < 0 is a Farkas vector: recheck both from
+    # the definitions (every convex combination is a mix of the K vertices e_l)
+    from icr_opt._kernels import game_bounds
+
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        C = rng.normal(size=(int(rng.integers(3, 40)), 8))
+        rho = rng.normal(size=len(C)) * 0.3
+        lo, hi = game_bounds(C, rho, 10_000)
+        lam = rng.dirichlet(np.ones(8), size=500)  # random combinations never beat hi
+        assert (np.min(lam @ C.T - rho, axis=1) <= hi + 1e-12).all()
+        # no pure strategy (one cone edge alone) beats the optimum lo either
+        assert (np.min(C - rho[:, None], axis=0)).max() <= lo + 1e-12 <= hi + 2e-12
+
+
+@pytest.mark.parametrize("r", [0.0, 5.0])
+def test_compiled_exact_growth_equals_the_level_loop(beer_can_r5, r):
+    # exact: the compiled growth with its LP stage against the Python level loop with the same
+    # certificates, and against every LP on DAQP (certify=False): regions, candidates, counts
+    if r == 0.0:
+        v = _vector("beer_can", 0.0)
+        p = build_prototype(
+            reference_surface("beer_can"), v["centers"], mu=v["mu"],
+            cone_edges=v["cone_edges"], patch_radius=0.0, tws_radius=v["tws_radius"],
+        )  # fmt: skip
+    else:
+        v, p = beer_can_r5
+    certified = 0
+    for f in range(len(p.centers)):
+        a = _FingerGrower(p, f, "exact", "daqp", {})
+        b = _FingerGrower(p, f, "exact", "daqp", {})
+        c = _FingerGrower(p, f, "exact", "daqp", {}, certify=False)
+        ra, na = a.grow()
+        rb, nb = b._grow_levels(None, 256)
+        rc, nc = c.grow()
+        assert ra.tolist() == rb.tolist() == rc.tolist() and na == nb == nc, f
+        for k in ("simple", "necessary", "certified", "witnessed", "solved"):
+            assert getattr(a.stats, k) == getattr(b.stats, k), (f, k)
+        assert a.stats.certified == c.stats.solved and a.stats.solved == 0
+        certified += a.stats.certified
+    assert certified > 100
+
+
+def test_compiled_exact_growth_resumes_after_solver_pairs(beer_can_r5, monkeypatch):
+    # a certificate band wider than any LP's margin: every infeasible LP is a close call that
+    # the kernel hands back (PENDING) for DAQP; the resumed growth gives the same region
+    import dataclasses
+
+    from icr_opt import regions
+
+    v, p = beer_can_r5
+    want = [_FingerGrower(p, f, "exact", "daqp", {}).grow() for f in range(len(p.centers))]
+    monkeypatch.setattr(regions, "tol", dataclasses.replace(regions.tol, lp_certificate=1e9))
+    solved = 0
+    for f in range(len(p.centers)):
+        g = _FingerGrower(p, f, "exact", "daqp", {})
+        got = g.grow()
+        assert got[0].tolist() == want[f][0].tolist() and got[1] == want[f][1], f
+        solved += g.stats.solved
+    assert solved > 20

@@ -351,8 +351,8 @@ def test_deterministic_across_runs_threads_and_backends(obj, gseed) -> None:
     again = compute_regions(s, I, parallel=True, **kw)
     serial = compute_regions(s, I, parallel=False, **kw)
     assert _doc(first) == _doc(again) == _doc(serial)
-    for b in EXACT_LP:
-        other = compute_regions(s, I, solver=b, parallel=False, **kw)
+    for b in EXACT_LP:  # every LP on the backend, none settled by the compiled certificates
+        other = compute_regions(s, I, solver=b, parallel=False, certify=False, **kw)
         assert [r.tolist() for r in other.regions] == [r.tolist() for r in first.regions], b
         assert other.tested == first.tested, b
 

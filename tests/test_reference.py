@@ -72,7 +72,7 @@ def test_exact_same_on_every_accepted_backend(backend):
     for v in VECTORS:
         if v["inclusion"] != "exact" or v["model"] != "RedCup_5k":
             continue
-        res = _run(v, solver=backend)
+        res = _run(v, solver=backend, certify=False)  # every LP on the backend
         assert [r.tolist() for r in res.regions] == v["regions"], backend
         from test_backends import KNOWN_FAILURES
 
