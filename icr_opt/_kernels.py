@@ -273,12 +273,11 @@ def normalize_and_hash(eq, merge_tol, mix):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def hull_incidence(simp, m):  # type: ignore[no-untyped-def]
-    """Vertices and incidences of a simplicial hull ``simp : (nf, d)`` over ``m`` points.
+def hull_vertices(simp, m):  # type: ignore[no-untyped-def]
+    """Vertices of a simplicial hull ``simp : (nf, d)`` over ``m`` points.
 
-    Returns ``verts`` (the points on the hull, ascending), ``local`` (``simp`` in vertex numbers,
-    the facet -> vertex incidence) and the vertex -> facet incidence as CSR ``(vptr, vidx)`` with
-    each row's facets ascending.
+    Returns ``verts`` (the points on the hull, ascending) and ``local`` (``simp`` in vertex
+    numbers, flattened: the facet -> vertex incidence).
     """
     nf, d = simp.shape
     loc = np.full(m, -1, dtype=np.int64)
@@ -293,22 +292,10 @@ def hull_incidence(simp, m):  # type: ignore[no-untyped-def]
             verts[nv] = i
             nv += 1
     local = np.empty(nf * d, dtype=np.int64)
-    vptr = np.zeros(nv + 1, dtype=np.int64)
     for j in range(nf):
         for k in range(d):
-            v = loc[simp[j, k]]
-            local[j * d + k] = v
-            vptr[v + 1] += 1
-    for i in range(nv):
-        vptr[i + 1] += vptr[i]
-    pos = vptr[:nv].copy()
-    vidx = np.empty(nf * d, dtype=np.int64)
-    for j in range(nf):
-        for k in range(d):
-            v = local[j * d + k]
-            vidx[pos[v]] = j
-            pos[v] += 1
-    return verts[:nv], local, vptr, vidx
+            local[j * d + k] = loc[simp[j, k]]
+    return verts[:nv], local
 
 
 @njit(cache=True, nogil=True)

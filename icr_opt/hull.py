@@ -7,7 +7,7 @@ the :class:`WrenchSpace` is then *flat*, not force closure, with inscribed radiu
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -62,14 +62,16 @@ class WrenchSpace:
         Facet offsets: ``A @ w <= b`` inside.
     vertices : (nv,) int
         Rows of ``W`` that are hull vertices, ascending.
-    incidence : (nv, nf) sparse bool
-        ``incidence[i, j]``: vertex ``vertices[i]`` lies on facet ``j``.
+    facet_vertices : (nf, nv) sparse bool
+        ``facet_vertices[j, i]``: vertex ``vertices[i]`` lies on facet ``j``.
     n_simplices : int
         qhull's simplicial facet count (before merging).
     rank : int
         Linear rank of ``W``.
-    facet_vertices : (nf, nv) sparse bool, optional
-        The transpose of ``incidence`` (built from it when not given).
+    incidence : (nv, nf) sparse bool
+        The transpose of ``facet_vertices``, each row's facets ascending: a property, built on
+        first use (region growth never needs it; on a large hull it costs as much as a tenth of
+        qhull's time).
     """
 
     W: np.ndarray
@@ -78,16 +80,32 @@ class WrenchSpace:
     A: np.ndarray
     b: np.ndarray
     vertices: np.ndarray
-    incidence: sp.csr_matrix
+    facet_vertices: sp.csr_matrix
     n_simplices: int
     rank: int
-    facet_vertices: sp.csr_matrix | None = None
+    _incidence: sp.csr_matrix | None = field(default=None, repr=False, compare=False)
+    _degrees: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def incidence(self) -> sp.csr_matrix:
+        """``(nv, nf)`` CSR: the facets of every vertex, ascending (built once, on demand)."""
+        if self._incidence is None:
+            inc = self.facet_vertices.T.tocsr()
+            inc.sort_indices()
+            self._incidence = inc
+        return self._incidence
 
     def facet_vertex_incidence(self) -> sp.csr_matrix:
-        """``(nf, nv)`` CSR: the (local) vertices of every facet, the transpose of ``incidence``."""
-        if self.facet_vertices is None:
-            self.facet_vertices = self.incidence.T.tocsr()
+        """``(nf, nv)`` CSR: the (local) vertices of every facet."""
         return self.facet_vertices
+
+    def vertex_degrees(self) -> np.ndarray:
+        """``(nv,)`` int64: how many facets each vertex lies on (without building
+        :attr:`incidence`)."""
+        if self._degrees is None:
+            fv = self.facet_vertices
+            self._degrees = np.bincount(fv.indices, minlength=fv.shape[1]).astype(np.int64)
+        return self._degrees
 
     @property
     def flat(self) -> bool:
@@ -186,23 +204,23 @@ def compute_wrench_space(
             continue
     if hull is None:
         return flat()
-    from ._kernels import hull_incidence, normalize_and_hash
+    from ._kernels import hull_vertices, normalize_and_hash
 
     eq = np.ascontiguousarray(hull.equations, dtype=np.float64)
     simp = np.ascontiguousarray(hull.simplices, dtype=np.int64)
     nf, d = simp.shape
     # unit normals in place; a merge is possible only when two rounded rows hash alike
     _, clash = normalize_and_hash(eq, float(merge_tol) if merge_tol > 0 else 1.0, _MIX)
-    verts, local, vptr, vidx = hull_incidence(simp, m)
+    verts, local = hull_vertices(simp, m)
     nv = len(verts)
     if merge_tol > 0 and clash and nf:
         inverse = _coplanar_groups(eq, merge_tol)
         n_groups = int(inverse.max()) + 1
     else:
         n_groups = nf
+    inc = None  # the vertex -> facet incidence: built here only when merging needs it
     if n_groups == nf:  # nothing to merge (the usual case): facet j is simplex j
         A, b = np.ascontiguousarray(eq[:, :6]), -eq[:, 6]
-        inc = sp.csr_matrix((np.ones(nf * d, dtype=bool), vidx, vptr), shape=(nv, nf))
         fv = sp.csr_matrix(
             (np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d)), shape=(nf, nv)
         )
@@ -217,4 +235,4 @@ def compute_wrench_space(
         inc.data[:] = True
         inc.sort_indices()
         fv = inc.T.tocsr()
-    return WrenchSpace(W, point_of, edge_of, A, b, verts, inc, int(nf), rank, fv)
+    return WrenchSpace(W, point_of, edge_of, A, b, verts, fv, int(nf), rank, inc)

@@ -105,7 +105,7 @@ class Prototype:
         fv = self.gws.facet_vertex_incidence()
         zone_local = np.full(fv.shape[1], -1, dtype=np.int64)
         zone_local[zsel] = np.arange(len(zsel))
-        deg = np.diff(self.zones.facets.indptr)[zsel].astype(np.int64)
+        deg = self.zones.degrees()[zsel]
         return finger_zones(
             fv.indptr.astype(np.int64), fv.indices.astype(np.int64), self.facets_by_room(),
             zone_local, deg, np.ascontiguousarray(self.zones.A, dtype=np.float64),

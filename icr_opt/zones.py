@@ -10,7 +10,7 @@ and finger ``f`` owns the zones of the vertices that come from points of ``P(I_f
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -31,24 +31,36 @@ class SearchZones:
         Facet normals (shared by all zones).
     rho : (nf,) float
         Shifted offsets.
-    facets : (nz, nf) CSR bool
-        ``facets[z, j]``: zone ``z`` has the constraint ``a_j . w >= rho_j``.
     point_of, edge_of : (nz,) int
         Contact point and cone edge of each zone's GWS vertex.
     fingers : (F, nz) CSR bool
         ``fingers[f, z]``: zone ``z`` belongs to ``S^f``.
+    gws : WrenchSpace
+        The hull the zones come from.
+    facets : (nz, nf) CSR bool
+        ``facets[z, j]``: zone ``z`` has the constraint ``a_j . w >= rho_j`` (a property: the
+        hull's vertex -> facet incidence, built on first use; the compiled growth reads the
+        facet -> vertex side instead).
     """
 
     A: np.ndarray
     rho: np.ndarray
-    facets: sp.csr_matrix
     point_of: np.ndarray
     edge_of: np.ndarray
     fingers: sp.csr_matrix
+    gws: WrenchSpace = field(repr=False)
+
+    @property
+    def facets(self) -> sp.csr_matrix:
+        return self.gws.incidence
 
     @property
     def n_zones(self) -> int:
-        return int(self.facets.shape[0])
+        return int(len(self.point_of))
+
+    def degrees(self) -> np.ndarray:
+        """``(nz,)`` int64: how many facet constraints each zone has."""
+        return self.gws.vertex_degrees()
 
     def of_finger(self, f: int) -> np.ndarray:
         """Zone indices of ``S^f``, ascending."""
@@ -86,6 +98,4 @@ def compute_search_zones(gws: WrenchSpace, task: Task, patches: list[np.ndarray]
         (np.ones(len(r), bool), (r, c)), shape=(len(patches), len(gws.vertices))
     )
     fingers.sort_indices()
-    inc = gws.incidence.tocsr()
-    inc.sort_indices()
-    return SearchZones(gws.A, rho, inc, pts, gws.edge_of[gws.vertices], fingers)
+    return SearchZones(gws.A, rho, pts, gws.edge_of[gws.vertices], fingers, gws)
