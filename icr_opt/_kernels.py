@@ -23,7 +23,8 @@ FILLS = 1  # some primitive wrench lies in the zone (Corollary 1)
 LP_FILLS = 2  # the LP / SOCP test found the zone filled
 
 #: ``mode`` of the kernels: the simple test; an LP test; an LP test after the necessary test.
-SIMPLE, LP, LP_NECESSARY = -1, 0, 1
+#: ``LP_INLINE``: each uncovered zone's LP stage at once, the necessary test first (compiled).
+SIMPLE, LP, LP_NECESSARY, LP_INLINE = -1, 0, 1, 2
 
 
 @njit(cache=True, nogil=True)
@@ -98,7 +99,7 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
             return FILLS
     if mode == SIMPLE:
         return MISSES
-    if mode == LP:
+    if mode == LP or mode == LP_INLINE:  # LP_INLINE: the LP stage runs the necessary test
         return NEEDS_LP
     for t in range(a0, a1):
         best = -np.inf
@@ -115,7 +116,7 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
 @njit(cache=True, nogil=True)
 def test_candidates(  # type: ignore[no-untyped-def]
     W, ZA, Zr, zptr, slack, mode, seeds, pptr, pidx, row_of, code, witness, order, mark,
-    stamp, uncovered, dead, counts, cen, suf,
+    stamp, uncovered, dead, counts, cen, suf, Zf, band, pend, lp_filled,
 ):  # fmt: skip
     """Corollary-1 coverage of every candidate patch, with the cache of filled zones.
 
@@ -128,12 +129,20 @@ def test_candidates(  # type: ignore[no-untyped-def]
     ``uncovered[c]`` gets every zone no point of the patch fills, except that the search stops at
     the first one in ``SIMPLE`` mode (where one is enough), and in ``LP_NECESSARY`` mode at the
     first zone that every point of the patch fails by the necessary test: then ``dead[c]`` is set,
-    since no LP can fill that zone and the candidate fails. Returns
-    the next ``stamp``; ``counts`` accumulates pairs evaluated and zones covered by witnesses.
+    since no LP can fill that zone and the candidate fails.
+
+    ``LP_INLINE`` mode (the compiled ``exact`` growth) runs the LP stage (:func:`_lp_zone`) on
+    each uncovered zone as soon as it is found: a zone an LP fills is covered (and
+    ``lp_filled[c]`` set), and the first zone no LP fills ends the candidate, so the zones after
+    it are never evaluated. A pair only a solver can settle goes to ``pend`` and leaves the
+    candidate undecided (``dead[c]`` and ``uncovered[c]`` both set; the caller redoes it).
+    Returns the next ``stamp`` and the number of pending pairs; ``counts`` accumulates pairs
+    evaluated and zones covered by witnesses (and the LP stage's counts, see :func:`grow`).
     """
     nc = len(pptr) - 1
     nz = len(order)
     collect = mode != SIMPLE
+    n_pend = 0
     for c in range(nc):
         stamp += 1
         for t in range(pptr[c], pptr[c + 1]):
@@ -171,6 +180,34 @@ def test_candidates(  # type: ignore[no-untyped-def]
                 witness[u] = found
                 q += 1
                 continue
+            if mode == LP_INLINE:
+                hope = False
+                for t in range(pptr[c], pptr[c + 1]):
+                    k = code[row_of[pidx[t]], u]
+                    if k == NEEDS_LP:
+                        hope = True
+                        break
+                if hope:
+                    filled, n_new = _lp_zone(
+                        W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, pend,
+                        n_pend, counts,
+                    )  # fmt: skip
+                    if n_new > n_pend:  # a solver must settle a pair: undecided
+                        n_pend = n_new
+                        uncovered[c, u] = True
+                        dead[c] = True
+                        break
+                    if filled:
+                        lp_filled[c] = True
+                        q += 1
+                        continue
+                uncovered[c, u] = True
+                dead[c] = True  # no LP fills this zone: the candidate fails
+                if q > 0:
+                    for p in range(q, 0, -1):
+                        order[p] = order[p - 1]
+                    order[0] = u
+                break
             uncovered[c, u] = True
             if q > 0:  # move to front
                 for p in range(q, 0, -1):
@@ -189,7 +226,7 @@ def test_candidates(  # type: ignore[no-untyped-def]
                     dead[c] = True
                     break
             q += 1
-    return stamp
+    return stamp, n_pend
 
 
 @njit(cache=True, nogil=True)
@@ -365,13 +402,12 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band):  # type: ignore[no-u
         if viol:
             keep[m] = t
             m += 1
-    order = np.argsort(Zf[keep[:m]])
-    C = np.empty((m, K), dtype=np.float64)
+    # the witnesses and the certificate do not depend on the row order: zone order here, the
+    # facet order only for a solver
+    C = vals[:m]
     rho = np.empty(m, dtype=np.float64)
     for i in range(m):
-        q = order[i]
-        C[i, :] = vals[q, :]
-        rho[i] = Zr[keep[q]]
+        rho[i] = Zr[keep[i]]
     # the centroid, then the midpoints: a . p is the same combination of the row's C values
     ok = True
     for i in range(m):
@@ -398,7 +434,13 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band):  # type: ignore[no-u
             return LP_FILLS, C, rho
         if hi < -band:
             return LP_MISSES, C, rho
-    return NEEDS_LP, C, rho
+    order = np.argsort(Zf[keep[:m]])
+    Cs = np.empty((m, K), dtype=np.float64)
+    rs = np.empty(m, dtype=np.float64)
+    for i in range(m):
+        Cs[i, :] = C[order[i], :]
+        rs[i] = rho[order[i]]
+    return NEEDS_LP, Cs, rs
 
 
 @njit(cache=True, nogil=True)
@@ -502,48 +544,35 @@ DONE, PENDING = 0, 1
 
 
 @njit(cache=True, nogil=True)
-def _lp_stage(W, ZA, Zr, Zf, zptr, slack, band, c, pptr, pidx, row_of, code, uncovered, pend,
-              n_pend, counts):  # fmt: skip
-    """The LP stage of candidate ``c`` (``exact``): every zone no point of the patch fills by
-    Corollary 1 must be filled by some point's cone (Proposition 1), zones ascending and points
-    in patch order, as :meth:`icr_opt.regions._FingerGrower._zone_fills` does. A pair decided
-    here (necessary test, witness or certificate: :func:`inclusion_rows`) is cached as
-    ``LP_FILLS`` / ``LP_MISSES``; the first pair only a solver can settle goes to ``pend`` and
-    leaves the candidate undecided. Returns ``(passed, n_pend)``."""
-    nz = uncovered.shape[1]
-    for u in range(nz):
-        if not uncovered[c, u]:
+def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, pend, n_pend,
+             counts):  # fmt: skip
+    """The LP stage of candidate ``c`` for zone ``u``, which no point of its patch fills by
+    Corollary 1 (``exact``): some point's cone must meet the zone (Proposition 1), points in
+    patch order, as :meth:`icr_opt.regions._FingerGrower._zone_fills` does. A pair decided here
+    (necessary test, witness or certificate: :func:`inclusion_rows`) is cached as ``LP_FILLS``
+    / ``LP_MISSES``; the first pair only a solver can settle goes to ``pend`` and leaves the
+    zone undecided. Returns ``(filled, n_pend)``."""
+    for t in range(pptr[c], pptr[c + 1]):
+        s = pidx[t]
+        r = row_of[s]
+        if code[r, u] != NEEDS_LP:
             continue
-        filled = False
-        for t in range(pptr[c], pptr[c + 1]):
-            if code[row_of[pidx[t]], u] >= FILLS:
-                filled = True
-                break
-        if filled:
-            continue
-        for t in range(pptr[c], pptr[c + 1]):
-            s = pidx[t]
-            r = row_of[s]
-            if code[r, u] != NEEDS_LP:
-                continue
-            answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band)
-            if answer == NEEDS_LP:
-                pend[n_pend, 0] = s
-                pend[n_pend, 1] = u
-                return False, n_pend + 1
-            if answer == MISSES:
-                counts[3] += 1
-            elif answer == FILLS:
-                counts[4] += 1
-            else:
-                counts[5] += 1
-            code[r, u] = LP_FILLS if answer == FILLS or answer == LP_FILLS else LP_MISSES
-            if code[r, u] == LP_FILLS:
-                filled = True
-                break
-        if not filled:
-            return False, n_pend
-    return True, n_pend
+        answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band)
+        if answer == NEEDS_LP:
+            pend[n_pend, 0] = s
+            pend[n_pend, 1] = u
+            return False, n_pend + 1
+        if answer == MISSES:
+            counts[3] += 1
+        elif answer == FILLS:
+            counts[4] += 1
+        else:
+            counts[5] += 1
+        if answer == FILLS or answer == LP_FILLS:
+            code[r, u] = LP_FILLS
+            return True, n_pend
+        code[r, u] = LP_MISSES
+    return False, n_pend
 
 
 @njit(cache=True, nogil=True)
@@ -552,7 +581,8 @@ def grow(  # type: ignore[no-untyped-def]
     code, row_of, n_rows, witness, order, counts, cen, suf, visited, region, level, mark, st,
 ):  # fmt: skip
     """Algorithm 1 for one finger in compiled code: the ``simple`` test (``mode == SIMPLE``) or
-    ``exact`` (``mode == LP_NECESSARY``, with the LP stage of :func:`_lp_stage`).
+    ``exact`` (``mode == LP_INLINE``: the LP stage of :func:`_lp_zone` inside the coverage
+    test, see :func:`test_candidates`).
 
     The same level-synchronous growth as :meth:`icr_opt.regions._FingerGrower._grow_levels`
     (each level's candidates ascending, the same patches and the same cache), for patches of
@@ -598,6 +628,7 @@ def grow(  # type: ignore[no-untyped-def]
         pend = np.empty((ns, 2), dtype=np.int64)
         n_pend = 0
         n_simple = 0
+        lp_filled = np.zeros(ns, dtype=np.bool_)
         if ns > 0:
             if r == 0.0:
                 pptr = np.arange(ns + 1, dtype=np.int64)
@@ -630,9 +661,10 @@ def grow(  # type: ignore[no-untyped-def]
                     n_rows += 1
             uncovered = np.zeros((ns, nz), dtype=np.bool_)
             dead = np.zeros(ns, dtype=np.bool_)
-            st[3] = test_candidates(
+            st[3], n_pend = test_candidates(
                 W, ZA, Zr, zptr, slack, mode, seeds, pptr, pidx, row_of, code, witness,
-                order, mark, st[3], uncovered, dead, counts, cen, suf,
+                order, mark, st[3], uncovered, dead, counts, cen, suf, Zf, band, pend,
+                lp_filled,
             )  # fmt: skip
             for c in range(ns):
                 ok = True
@@ -640,13 +672,8 @@ def grow(  # type: ignore[no-untyped-def]
                     if uncovered[c, u]:
                         ok = False
                         break
-                if ok:
+                if ok and not lp_filled[c]:
                     n_simple += 1
-                elif mode != SIMPLE and not dead[c]:
-                    ok, n_pend = _lp_stage(
-                        W, ZA, Zr, Zf, zptr, slack, band, c, pptr, pidx, row_of, code,
-                        uncovered, pend, n_pend, counts,
-                    )  # fmt: skip
                 if ok:
                     passed[npass] = seeds[c]
                     npass += 1
@@ -671,63 +698,57 @@ def grow(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def game_bounds(C, rho, max_pivots):  # type: ignore[no-untyped-def]
-    """Certified bounds ``lo <= v <= hi`` on ``v = max_{lambda in simplex} min_t (C lambda - rho)_t``,
-    the value of Proposition 1's LP as a matrix game (``v >= 0``: the zone is met).
-
-    A dense simplex on the game's dual, ``max 1'u : A'u <= 1, u >= 0`` with ``A = C - rho 1' + s``
-    shifted positive (``K`` rows, so each pivot costs ``O(K m)``), gives a strategy for each side:
-    ``lambda`` (from the reduced costs of the slacks) and ``y`` (from ``u``). The bounds are then
-    *evaluated*, not taken from the tableau: ``lo = min_t (C lambda - rho)_t`` is met by the convex
-    combination ``lambda`` itself, and ``hi = max_l sum_t y_t (C_tl - rho_t)`` bounds every
-    convex combination (a Farkas certificate when negative). Rounding in the simplex can only
-    loosen them, never make them wrong. Returns ``(lo, hi)``; ``(-inf, inf)`` when the pivot
-    budget runs out.
+def _game_tableau(C, rho, idx, q, max_pivots, lam, y):  # type: ignore[no-untyped-def]
+    """The game restricted to rows ``idx[:q]`` by a dense simplex on its dual, ``max 1'u :
+    A'u <= 1, u >= 0`` with ``A = C - rho 1' + shift`` shifted positive (``K`` tableau rows, so
+    a pivot costs ``O(K q)``; Dantzig's rule, Bland's after repeated degenerate pivots). Writes
+    the row player's strategy to ``y[:q]`` (from ``u``) and the column player's to ``lam`` (from
+    the reduced costs of the slacks), neither normalised. False when the pivot budget runs out.
     """
-    m, K = C.shape
-    if m == 0:
-        return 0.0, np.inf
+    K = C.shape[1]
     lo_m = np.inf
-    for t in range(m):
+    for i in range(q):
+        t = idx[i]
         for l in range(K):
             x = C[t, l] - rho[t]
             if x < lo_m:
                 lo_m = x
     shift = 1.0 - lo_m
-    n = m + K
+    n = q + K
     T = np.empty((K, n), dtype=np.float64)
     for l in range(K):
-        for t in range(m):
-            T[l, t] = C[t, l] - rho[t] + shift
+        for i in range(q):
+            t = idx[i]
+            T[l, i] = C[t, l] - rho[t] + shift
         for j in range(K):
-            T[l, m + j] = 1.0 if j == l else 0.0
+            T[l, q + j] = 1.0 if j == l else 0.0
     b = np.ones(K, dtype=np.float64)
     d = np.zeros(n, dtype=np.float64)  # reduced costs of the objective 1'u
-    d[:m] = 1.0
+    d[:q] = 1.0
     basis = np.empty(K, dtype=np.int64)
     for l in range(K):
-        basis[l] = m + l
+        basis[l] = q + l
     eps = 1e-12
     bland = False
     degenerate = 0
     done = False
     for _ in range(max_pivots):
-        q = -1
+        e = -1
         best = eps
         for j in range(n):
             if d[j] > best:
-                q = j
+                e = j
                 if bland:
                     break
                 best = d[j]
-        if q < 0:
+        if e < 0:
             done = True
             break
         p = -1
         ratio = np.inf
         for i in range(K):
-            if T[i, q] > 1e-11:
-                r = b[i] / T[i, q]
+            if T[i, e] > 1e-11:
+                r = b[i] / T[i, e]
                 if r < ratio - 1e-14 or (r <= ratio + 1e-14 and p >= 0 and basis[i] < basis[p]):
                     ratio = r
                     p = i
@@ -737,53 +758,120 @@ def game_bounds(C, rho, max_pivots):  # type: ignore[no-untyped-def]
             degenerate += 1
             if degenerate > 2 * K:
                 bland = True
-        piv = T[p, q]
+        piv = T[p, e]
         for j in range(n):
             T[p, j] /= piv
         b[p] /= piv
         for i in range(K):
             if i != p:
-                f = T[i, q]
+                f = T[i, e]
                 if f != 0.0:
                     for j in range(n):
                         T[i, j] -= f * T[p, j]
                     b[i] -= f * b[p]
-        f = d[q]
+        f = d[e]
         for j in range(n):
             d[j] -= f * T[p, j]
-        basis[p] = q
+        basis[p] = e
     if not done:
-        return -np.inf, np.inf
-    lam = np.empty(K, dtype=np.float64)
-    tot = 0.0
+        return False
     for l in range(K):
-        x = -d[m + l]
+        x = -d[q + l]
         lam[l] = x if x > 0.0 else 0.0
-        tot += lam[l]
-    y = np.zeros(m, dtype=np.float64)
-    ytot = 0.0
+    y[:q] = 0.0
     for i in range(K):
-        if basis[i] < m and b[i] > 0.0:
+        if basis[i] < q and b[i] > 0.0:
             y[basis[i]] = b[i]
-            ytot += b[i]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def game_bounds(C, rho, max_pivots):  # type: ignore[no-untyped-def]
+    """Certified bounds ``lo <= v <= hi`` on ``v = max_{lambda in simplex} min_t (C lambda - rho)_t``,
+    the value of Proposition 1's LP as a matrix game (``v >= 0``: the zone is met).
+
+    By constraint generation: the game on a few rows (each cone edge's worst row and the
+    centroid's worst) is solved exactly (:func:`_game_tableau`), and the rows its ``lambda``
+    misses most are added until no row lowers the value. Each round gives a strategy for each
+    side, and the bounds are *evaluated*, not taken from a tableau: ``lo = min_t (C lambda -
+    rho)_t`` over every row is met by the convex combination ``lambda`` itself, and ``hi =
+    max_l sum_t y_t (C_tl - rho_t)`` (``y`` on the subset, a mixed strategy over all rows)
+    bounds every convex combination (a Farkas certificate when negative). Rounding in the
+    simplex can only loosen them, never make them wrong. Returns ``(lo, hi)``; ``(-inf, inf)``
+    when the pivot budget runs out.
+    """
+    m, K = C.shape
+    if m == 0:
+        return 0.0, np.inf
+    inset = np.zeros(m, dtype=np.bool_)
+    idx = np.empty(m, dtype=np.int64)
+    q = 0
+    for l in range(K + 1):  # each edge's worst row, and the centroid's
+        worst = np.inf
+        at = 0
+        for t in range(m):
+            if l < K:
+                x = C[t, l] - rho[t]
+            else:
+                x = 0.0
+                for k in range(K):
+                    x += C[t, k]
+                x = x / K - rho[t]
+            if x < worst:
+                worst = x
+                at = t
+        if not inset[at]:
+            inset[at] = True
+            idx[q] = at
+            q += 1
+    lam = np.empty(K, dtype=np.float64)
+    y = np.empty(m, dtype=np.float64)
+    val = np.empty(m, dtype=np.float64)
     lo = -np.inf
-    if tot > 0.0:
-        lo = np.inf
+    hi = np.inf
+    while True:
+        if not _game_tableau(C, rho, idx, q, max_pivots, lam, y):
+            return -np.inf, np.inf
+        tot = 0.0
+        for l in range(K):
+            tot += lam[l]
+        ytot = 0.0
+        for i in range(q):
+            ytot += y[i]
+        if tot <= 0.0 or ytot <= 0.0:
+            return -np.inf, np.inf
+        h = -np.inf
+        for l in range(K):
+            acc = 0.0
+            for i in range(q):
+                t = idx[i]
+                acc += y[i] * (C[t, l] - rho[t])
+            h = max(h, acc / ytot)
+        hi = min(hi, h)
+        low = np.inf
         for t in range(m):
             acc = 0.0
             for l in range(K):
                 acc += C[t, l] * lam[l]
-            v = acc / tot - rho[t]
-            if v < lo:
-                lo = v
-    hi = np.inf
-    if ytot > 0.0:
-        hi = -np.inf
-        for l in range(K):
-            acc = 0.0
+            val[t] = acc / tot - rho[t]
+            low = min(low, val[t])
+        lo = max(lo, low)
+        if lo >= hi - 1e-13 * (1.0 + abs(hi)):
+            return lo, hi
+        # add the K + 1 rows outside the subset that lambda misses most, below hi
+        added = 0
+        for _ in range(K + 1):
+            worst = hi
+            at = -1
             for t in range(m):
-                acc += y[t] * (C[t, l] - rho[t])
-            v = acc / ytot
-            if v > hi:
-                hi = v
-    return lo, hi
+                if not inset[t] and val[t] < worst:
+                    worst = val[t]
+                    at = t
+            if at < 0:
+                break
+            inset[at] = True
+            idx[q] = at
+            q += 1
+            added += 1
+        if added == 0:
+            return lo, hi

@@ -200,7 +200,8 @@ class _FingerGrower:
         self.solver = solver
         self.solver_opts = solver_opts
         self.fallback_solver = fallback_solver
-        self.polygon_lp = default_solver("exact")  # the LP before each Coulomb SOCP
+        # the LP before each Coulomb SOCP (probing the installed backends costs about 0.1 ms)
+        self.polygon_lp = default_solver("exact") if inclusion == "coulomb" else None
         # the primary's options are its own; the fallback only shares the time limit
         self.fallback_opts = {k: v for k, v in solver_opts.items() if k == "time_limit"}
         self.zsel = proto.zones.of_finger(f)
@@ -408,10 +409,11 @@ class _FingerGrower:
         mode = {"simple": SIMPLE, "exact": LP_NECESSARY}.get(self.inclusion, LP)
         uncovered = np.zeros((len(Cv), self.nz), dtype=bool)
         dead = np.zeros(len(Cv), dtype=bool)
-        self.stamp = test_candidates(
+        self.stamp, _ = test_candidates(
             self.W, self.ZA, self.Zr, self.zptr, float(tol.zone_slack), mode, Cv,
             pptr, pidx, self.row_of, self.code, self.witness, self.order, self.mark,
-            self.stamp, uncovered, dead, self.counts, self.cen, self.suf,
+            self.stamp, uncovered, dead, self.counts, self.cen, self.suf, self.Zf, -1.0,
+            np.empty((0, 2), dtype=np.int64), np.zeros(len(Cv), dtype=bool),
         )  # fmt: skip
         passed = np.logical_not(uncovered.any(axis=1))
         self.stats.simple += int(passed.sum())
@@ -437,7 +439,7 @@ class _FingerGrower:
         patches and cache as :meth:`_grow_levels`, without Python per level. For ``exact`` the
         kernel settles every LP it can prove; it returns the pairs that need a solver, whose
         answers are cached here before it resumes."""
-        from ._kernels import DONE, LP_FILLS, LP_MISSES, LP_NECESSARY, MISSES, SIMPLE, grow
+        from ._kernels import DONE, LP_FILLS, LP_INLINE, LP_MISSES, MISSES, SIMPLE, grow
 
         surf = self.p.surface
         indptr, indices, data, V = _graph_arrays(surf)
@@ -446,7 +448,7 @@ class _FingerGrower:
         if edge:  # the tolerance of compute_patches
             r *= 1.0 + tol.patch_relative
         exact = self.inclusion == "exact"
-        mode = LP_NECESSARY if exact else SIMPLE
+        mode = LP_INLINE if exact else SIMPLE
         band = float(tol.lp_certificate)
         S = len(indptr) - 1
         visited = np.zeros(S, dtype=np.bool_)

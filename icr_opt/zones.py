@@ -87,15 +87,16 @@ def compute_search_zones(gws: WrenchSpace, task: Task, patches: list[np.ndarray]
     """
     rho = task.support(gws.A)
     pts = gws.point_of[gws.vertices]
-    rows, cols = [], []
-    for f, patch in enumerate(patches):
-        z = np.flatnonzero(np.isin(pts, patch))
-        rows.append(np.full(len(z), f))
-        cols.append(z)
-    r = np.concatenate(rows) if rows else np.zeros(0, np.int64)
-    c = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+    n = int(max([pts.max(initial=-1)] + [int(np.max(p, initial=-1)) for p in patches])) + 1
+    cols = []
+    for patch in patches:  # the zones of the vertices whose point is in the patch, ascending
+        inside = np.zeros(n, dtype=bool)
+        inside[np.asarray(patch, dtype=np.int64)] = True
+        cols.append(np.flatnonzero(inside[pts]))
+    indptr = np.zeros(len(patches) + 1, dtype=np.int64)
+    indptr[1:] = np.cumsum([len(c) for c in cols])
+    indices = np.concatenate(cols) if cols else np.zeros(0, np.int64)
     fingers = sp.csr_matrix(
-        (np.ones(len(r), bool), (r, c)), shape=(len(patches), len(gws.vertices))
+        (np.ones(len(indices), bool), indices, indptr), shape=(len(patches), len(gws.vertices))
     )
-    fingers.sort_indices()
     return SearchZones(gws.A, rho, pts, gws.edge_of[gws.vertices], fingers, gws)

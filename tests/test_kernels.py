@@ -205,7 +205,9 @@ def test_game_bounds_certificates_hold_by_themselves():
 @pytest.mark.parametrize("r", [0.0, 5.0])
 def test_compiled_exact_growth_equals_the_level_loop(beer_can_r5, r):
     # exact: the compiled growth with its LP stage against the Python level loop with the same
-    # certificates, and against every LP on DAQP (certify=False): regions, candidates, counts
+    # certificates, and against every LP on DAQP (certify=False): regions and candidates. (The
+    # counts differ: the compiled stage stops a candidate at its first zone no LP fills, and
+    # its LP answers serve the rest of the level at once.)
     if r == 0.0:
         v = _vector("beer_can", 0.0)
         p = build_prototype(
@@ -223,9 +225,8 @@ def test_compiled_exact_growth_equals_the_level_loop(beer_can_r5, r):
         rb, nb = b._grow_levels(None, 256)
         rc, nc = c.grow()
         assert ra.tolist() == rb.tolist() == rc.tolist() and na == nb == nc, f
-        for k in ("simple", "necessary", "certified", "witnessed", "solved"):
-            assert getattr(a.stats, k) == getattr(b.stats, k), (f, k)
-        assert a.stats.certified == c.stats.solved and a.stats.solved == 0
+        assert b.stats.simple == c.stats.simple, f
+        assert a.stats.solved == b.stats.solved == 0 and c.stats.solved == b.stats.certified
         certified += a.stats.certified
     assert certified > 100
 
