@@ -1,7 +1,10 @@
 """Benchmark: region growth on the icrcpp reference cases, per inclusion test and LP backend.
 
 Problem sets x settings, written as tidy CSV rows (one row per run) plus a median summary, in the
-qpbenchmark style. Ratios are against ``highs`` on the same machine in the same run.
+qpbenchmark style. Ratios are against ``highs`` on the same machine in the same run. Every
+backend row sends each LP to its backend (``certify=False``); the row ``certified`` is the
+default, where the compiled certificates settle the LPs they can prove and only the close calls
+reach the default backend.
 
     python benchmarks/bench_regions.py                 # point-contact cases, all exact LP backends
     python benchmarks/bench_regions.py --patches       # add the r > 0 simple cases
@@ -50,15 +53,19 @@ def main(argv: list[str] | None = None) -> int:
         if v["model"] not in surfaces:
             surfaces[v["model"]] = Surface.load(DATA / f"{v['model']}.obj", "icrcpp")
         settings = (
-            [("simple", None)] if v["inclusion"] == "simple" else [("exact", b) for b in backends]
+            [("simple", None)]
+            if v["inclusion"] == "simple"
+            else [("exact", b) for b in backends] + [("exact", "certified")]
         )
         for inclusion, backend in settings:
+            certify = backend == "certified"
             for rep in range(a.repeats):
                 t = time.perf_counter()
                 res = compute_regions(
                     surfaces[v["model"]], v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
                     patch_radius=v["patch_radius"], tws_radius=v["tws_radius"],
-                    inclusion=inclusion, solver=backend,
+                    inclusion=inclusion, solver=None if certify else backend,
+                    certify=certify,
                 )  # fmt: skip
                 wall = time.perf_counter() - t
                 correct = [r.tolist() for r in res.regions] == v["regions"]
