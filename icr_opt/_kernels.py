@@ -310,6 +310,43 @@ def normalize_and_hash(eq, merge_tol, mix):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
+def coplanar_groups(eq, merge_tol, h):  # type: ignore[no-untyped-def]
+    """Group id of every facet equation ``eq : (nf, 7)`` (already unit-normal), numbered in order
+    of first appearance: rows whose entries round to the same multiples of ``merge_tol`` share
+    one (the grouping of :func:`icr_opt.hull._coplanar_groups`). ``h`` is every row's hash from
+    :func:`normalize_and_hash`; rows are compared exactly within a hash, by open addressing.
+    Returns ``(inverse, n_groups)``."""
+    nf = eq.shape[0]
+    size = 1
+    while size < 2 * nf + 2:
+        size *= 2
+    table = np.full(size, -1, dtype=np.int64)
+    mask = size - 1
+    inverse = np.empty(nf, dtype=np.int64)
+    ng = 0
+    for j in range(nf):
+        slot = (h[j] ^ (h[j] >> 29)) & mask
+        while True:
+            i = table[slot]
+            if i < 0:
+                table[slot] = j
+                inverse[j] = ng
+                ng += 1
+                break
+            if h[i] == h[j]:
+                same = True
+                for k in range(7):
+                    if np.rint(eq[i, k] / merge_tol) != np.rint(eq[j, k] / merge_tol):
+                        same = False
+                        break
+                if same:
+                    inverse[j] = inverse[i]
+                    break
+            slot = (slot + 1) & mask
+    return inverse, ng
+
+
+@njit(cache=True, nogil=True)
 def hull_vertices(simp, m):  # type: ignore[no-untyped-def]
     """Vertices of a simplicial hull ``simp : (nf, d)`` over ``m`` points.
 

@@ -274,6 +274,7 @@ def compute_patches(
     metric: str = "edge",
     valid: np.ndarray | None = None,
     chunk: int = 64,
+    symmetric: bool = False,
 ) -> Patches:
     """Patches ``P(s, r)`` of many seeds (eq. 7), without a dense seeds x vertices array.
 
@@ -291,9 +292,12 @@ def compute_patches(
         through such vertices.
     valid : (S,) bool, optional
         Vertices that may be contacts; others are left out of every patch.
+    symmetric : bool
+        ``graph`` equals its transpose (a :class:`~icr_opt.surface.Surface`'s graph does): the
+        edge metric then runs the compiled Dijkstra (see :func:`patch_lists`).
     """
     seeds = np.asarray(seeds, dtype=np.int64).ravel()
-    indptr, indices = patch_lists(graph, vertices, seeds, r, metric, valid, chunk)
+    indptr, indices = patch_lists(graph, vertices, seeds, r, metric, valid, chunk, symmetric)
     data = np.ones(len(indices), dtype=bool)
     S = graph.shape[0]
     return Patches(seeds, sp.csr_matrix((data, indices, indptr), shape=(len(seeds), S)))

@@ -123,8 +123,9 @@ def verify_family(
                 margins[k], stages[k] = m, 1
                 continue
         pt = compute_patches(
-            surf.graph, surf.vertices, centres, p.patch_radius, p.patch_metric, surf.valid
-        )
+            surf.graph, surf.vertices, centres, p.patch_radius, p.patch_metric, surf.valid,
+            symmetric=True,
+        )  # fmt: skip
         done = False
         for stride in strides if p.patch_radius > 0 and not full else ():
             sub = np.unique(np.concatenate([centres] + [pt[f][::stride] for f in range(len(pt))]))

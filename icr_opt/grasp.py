@@ -89,7 +89,9 @@ def grasp_spaces(
     )
     metric = patch_metric or conv.patch_metric
     W = surface_wrenches(surface, model)
-    pt = compute_patches(surface.graph, surface.vertices, I, r, metric, surface.valid)
+    pt = compute_patches(
+        surface.graph, surface.vertices, I, r, metric, surface.valid, symmetric=True
+    )
     grasp = np.unique(pt.matrix.indices)
     n_valid = int(surface.valid.sum())
     if r > 0 and int(pt.sizes.max()) >= n_valid:

@@ -204,18 +204,17 @@ def compute_wrench_space(
             continue
     if hull is None:
         return flat()
-    from ._kernels import hull_vertices, normalize_and_hash
+    from ._kernels import coplanar_groups, hull_vertices, normalize_and_hash
 
     eq = np.ascontiguousarray(hull.equations, dtype=np.float64)
     simp = np.ascontiguousarray(hull.simplices, dtype=np.int64)
     nf, d = simp.shape
     # unit normals in place; a merge is possible only when two rounded rows hash alike
-    _, clash = normalize_and_hash(eq, float(merge_tol) if merge_tol > 0 else 1.0, _MIX)
+    h, clash = normalize_and_hash(eq, float(merge_tol) if merge_tol > 0 else 1.0, _MIX)
     verts, local = hull_vertices(simp, m)
     nv = len(verts)
     if merge_tol > 0 and clash and nf:
-        inverse = _coplanar_groups(eq, merge_tol)
-        n_groups = int(inverse.max()) + 1
+        inverse, n_groups = coplanar_groups(eq, float(merge_tol), h)  # = _coplanar_groups
     else:
         n_groups = nf
     inc = None  # the vertex -> facet incidence: built here only when merging needs it

@@ -121,6 +121,7 @@ class Prototype:
             self.patch_radius,
             self.patch_metric,
             self.surface.valid,
+            symmetric=True,
         )[0]
 
 

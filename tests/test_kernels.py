@@ -248,3 +248,34 @@ def test_compiled_exact_growth_resumes_after_solver_pairs(beer_can_r5, monkeypat
         assert got[0].tolist() == want[f][0].tolist() and got[1] == want[f][1], f
         solved += g.stats.solved
     assert solved > 20
+
+
+def test_compiled_coplanar_groups_equal_the_numpy_grouping():
+    # the hull's merge of coplanar facets: the built-in cup's GWS (point contacts and r = 3,
+    # where qhull splits flat regions into many coplanar simplices), and random rows repeated
+    # with perturbations below and above the merge tolerance
+    from scipy.spatial import ConvexHull
+
+    from icr_opt._kernels import coplanar_groups, normalize_and_hash
+    from icr_opt.datasets import load_surface
+    from icr_opt.hull import _MIX, _coplanar_groups
+    from icr_opt.objects import prototype_grasp
+
+    s = load_surface("builtin:cup")
+    cases = []
+    for r in (0.0, 3.0):
+        p = build_prototype(s, prototype_grasp("cup"), mu=1.0, alpha=0.56, patch_radius=r)
+        cases.append(np.ascontiguousarray(ConvexHull(p.gws.W, qhull_options="Qx").equations))
+    rng = np.random.default_rng(3)
+    base = rng.normal(size=(300, 7))
+    rows = base[rng.integers(0, 300, 900)] + rng.choice([0.0, 1e-13, 1e-6], (900, 1))
+    cases.append(rows)
+    merged = 0
+    for eq in cases:
+        eq = eq.copy()
+        h, _ = normalize_and_hash(eq, 1e-9, _MIX)
+        inverse, n = coplanar_groups(eq, 1e-9, h)
+        want = _coplanar_groups(eq, 1e-9)
+        assert np.array_equal(inverse, want) and n == want.max() + 1
+        merged += len(eq) - n
+    assert merged > 100
