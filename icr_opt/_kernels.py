@@ -373,12 +373,39 @@ def hull_vertices(simp, m):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def finger_zones(fptr, fidx, by_room, zone_local, deg, A, rho, with_facets):  # type: ignore[no-untyped-def]
+def room_order(by_room, fptr, fidx, A, rho):  # type: ignore[no-untyped-def]
+    """The facets in the order ``by_room``, as contiguous copies: their vertex lists (CSR
+    ``rptr, ridx``), normals and shifted offsets. Built once per growth and shared by the
+    fingers, so that each finger's :func:`finger_zones` reads them in sequence instead of
+    gathering rows at random."""
+    nf = len(by_room)
+    rptr = np.zeros(nf + 1, dtype=np.int64)
+    for t in range(nf):
+        j = by_room[t]
+        rptr[t + 1] = rptr[t] + fptr[j + 1] - fptr[j]
+    ridx = np.empty(rptr[nf], dtype=np.int64)
+    RA = np.empty((nf, 6), dtype=np.float64)
+    Rr = np.empty(nf, dtype=np.float64)
+    for t in range(nf):
+        j = by_room[t]
+        p = rptr[t]
+        for q in range(fptr[j], fptr[j + 1]):
+            ridx[p] = fidx[q]
+            p += 1
+        for k in range(6):
+            RA[t, k] = A[j, k]
+        Rr[t] = rho[j]
+    return rptr, ridx, RA, Rr
+
+
+@njit(cache=True, nogil=True)
+def finger_zones(rptr, ridx, by_room, zone_local, deg, RA, Rr, with_facets):  # type: ignore[no-untyped-def]
     """A finger's zones stored contiguously, each zone's facets tightest first (module docstring).
 
-    Facet ``j`` has the hull vertices ``fidx[fptr[j] : fptr[j + 1]]``; zone ``zone_local[v]``
-    (``-1``: not this finger's) is that of vertex ``v`` and has ``deg`` facets. Visiting the facets
-    in the order ``by_room`` and appending each to its vertices' zones sorts every zone at once.
+    The facets come in the order ``by_room`` (:func:`room_order`): the ``t``-th has the hull
+    vertices ``ridx[rptr[t] : rptr[t + 1]]``, normal ``RA[t]`` and offset ``Rr[t]``. Zone
+    ``zone_local[v]`` (``-1``: not this finger's) is that of vertex ``v`` and has ``deg``
+    facets; appending each facet, in order, to its vertices' zones sorts every zone at once.
     With ``with_facets``, ``Zf`` gives the facet of every row (for the LPs), else it is empty.
     """
     nz = len(deg)
@@ -390,16 +417,15 @@ def finger_zones(fptr, fidx, by_room, zone_local, deg, A, rho, with_facets):  # 
     Zr = np.empty(zptr[nz], dtype=np.float64)
     Zf = np.empty(zptr[nz] if with_facets else 0, dtype=np.int64)
     for t in range(len(by_room)):
-        j = by_room[t]
-        for q in range(fptr[j], fptr[j + 1]):
-            u = zone_local[fidx[q]]
+        for q in range(rptr[t], rptr[t + 1]):
+            u = zone_local[ridx[q]]
             if u >= 0:
                 p = pos[u]
                 for k in range(6):
-                    ZA[p, k] = A[j, k]
-                Zr[p] = rho[j]
+                    ZA[p, k] = RA[t, k]
+                Zr[p] = Rr[t]
                 if with_facets:
-                    Zf[p] = j
+                    Zf[p] = by_room[t]
                 pos[u] = p + 1
     return zptr, ZA, Zr, Zf
 

@@ -9,6 +9,7 @@ the same either way.
 from __future__ import annotations
 
 import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -94,6 +95,25 @@ class Prototype:
             self._cache["by_room"] = key & ((1 << bits) - 1)
         return self._cache["by_room"]
 
+    def room_order(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The facets in :meth:`facets_by_room` order as contiguous copies (vertex lists as CSR,
+        normals, shifted offsets; :func:`icr_opt._kernels.room_order`), cached until
+        :meth:`drop_room_order`. Region growth builds them once, before its threads start."""
+        if "room" not in self._cache:
+            from ._kernels import room_order
+
+            fv = self.gws.facet_vertex_incidence()
+            self._cache["room"] = room_order(
+                self.facets_by_room(), fv.indptr.astype(np.int64),
+                fv.indices.astype(np.int64), np.ascontiguousarray(self.zones.A, dtype=np.float64),
+                np.ascontiguousarray(self.zones.rho, dtype=np.float64),
+            )  # fmt: skip
+        return self._cache["room"]
+
+    def drop_room_order(self) -> None:
+        """Free the copies of :meth:`room_order` (as large as the hull's facets)."""
+        self._cache.pop("room", None)
+
     def finger_zones(
         self, zsel: np.ndarray, with_facets: bool = False
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -102,15 +122,11 @@ class Prototype:
         with ``with_facets`` the facet of every row in ``Zf`` (else ``Zf`` is empty)."""
         from ._kernels import finger_zones
 
-        fv = self.gws.facet_vertex_incidence()
-        zone_local = np.full(fv.shape[1], -1, dtype=np.int64)
+        rptr, ridx, RA, Rr = self.room_order()
+        zone_local = np.full(len(self.gws.vertices), -1, dtype=np.int64)
         zone_local[zsel] = np.arange(len(zsel))
         deg = self.zones.degrees()[zsel]
-        return finger_zones(
-            fv.indptr.astype(np.int64), fv.indices.astype(np.int64), self.facets_by_room(),
-            zone_local, deg, np.ascontiguousarray(self.zones.A, dtype=np.float64),
-            np.ascontiguousarray(self.zones.rho, dtype=np.float64), with_facets,
-        )  # fmt: skip
+        return finger_zones(rptr, ridx, self.facets_by_room(), zone_local, deg, RA, Rr, with_facets)
 
     def patch(self, s: int) -> np.ndarray:
         """``P(s)`` with the prototype's radius and metric (valid vertices only)."""
@@ -674,8 +690,15 @@ def grow_regions(
     F = len(proto.centers)
     opts = dict(solver_opts or {})
 
+    pending = [F]  # fingers still to set up; the last one frees the shared room-order copies
+    lock = threading.Lock()
+
     def run(f: int) -> tuple[_FingerGrower, tuple[np.ndarray, int]]:
         g = _FingerGrower(proto, f, inclusion, solver, opts, fallback_solver, certify)
+        with lock:
+            pending[0] -= 1
+            if pending[0] == 0:
+                proto.drop_room_order()
         out = g.grow(progress)
         g.release()  # the finger's copy of its zones is not needed after its growth
         return g, out
@@ -683,12 +706,13 @@ def grow_regions(
     if parallel is None:  # threads pay only when there is work: not for point-contact GWSs
         parallel = (os.cpu_count() or 1) > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
     t = time.perf_counter()
-    proto.facets_by_room()  # shared by the fingers: once, before any thread starts
+    proto.room_order()  # shared by the fingers: once, before any thread starts
     if parallel:  # each thread also sets up its finger's zones (compiled, without the GIL)
         with ThreadPoolExecutor(max_workers=min(F, os.cpu_count() or 1)) as ex:
             out = list(ex.map(run, range(F)))
     else:
         out = [run(f) for f in range(F)]
+    proto.drop_room_order()
     dt = time.perf_counter() - t
     return [o[1][0] for o in out], [o[1][1] for o in out], [o[0].stats for o in out], dt
 
