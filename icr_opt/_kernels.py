@@ -383,14 +383,14 @@ def room_order(by_room, fptr, fidx, A, rho):  # type: ignore[no-untyped-def]
     for t in range(nf):
         j = by_room[t]
         rptr[t + 1] = rptr[t] + fptr[j + 1] - fptr[j]
-    ridx = np.empty(rptr[nf], dtype=np.int64)
+    ridx = np.empty(rptr[nf], dtype=np.int32)  # vertex numbers: half the memory of int64
     RA = np.empty((nf, 6), dtype=np.float64)
     Rr = np.empty(nf, dtype=np.float64)
     for t in range(nf):
         j = by_room[t]
         p = rptr[t]
         for q in range(fptr[j], fptr[j + 1]):
-            ridx[p] = fidx[q]
+            ridx[p] = np.int32(fidx[q])
             p += 1
         for k in range(6):
             RA[t, k] = A[j, k]

@@ -104,8 +104,8 @@ class Prototype:
 
             fv = self.gws.facet_vertex_incidence()
             self._cache["room"] = room_order(
-                self.facets_by_room(), fv.indptr.astype(np.int64),
-                fv.indices.astype(np.int64), np.ascontiguousarray(self.zones.A, dtype=np.float64),
+                self.facets_by_room(), fv.indptr.astype(np.int64), fv.indices,
+                np.ascontiguousarray(self.zones.A, dtype=np.float64),
                 np.ascontiguousarray(self.zones.rho, dtype=np.float64),
             )  # fmt: skip
         return self._cache["room"]
