@@ -195,6 +195,24 @@ def test_regions_json_on_stdout() -> None:
 
 
 @requires_reference
+def test_exact_regions_with_and_without_certificates() -> None:
+    # the sphere's exact reference vector, with the compiled certificates (the default) and with
+    # every LP on the solver (--no-certify): the same regions; the JSON says which ran
+    docs = []
+    for extra in ((), ("--no-certify",)):
+        proc = icr("regions", SPHERE, *GOOD, *TWS, "--inclusion", "exact", "--json", "-", *extra)
+        assert proc.returncode == 0, proc.stderr
+        docs.append(json.loads(proc.stdout))
+    on, off = docs
+    assert on["regions"] == off["regions"]
+    assert [len(r) for r in on["regions"]] == [137, 43, 86, 33]
+    stats_on, stats_off = on["inclusion_stats"], off["inclusion_stats"]
+    assert sum(s["certified"] for s in stats_on) > 0 and sum(s["solved"] for s in stats_on) == 0
+    assert sum(s["certified"] for s in stats_off) == 0 and sum(s["solved"] for s in stats_off) > 0
+    assert "certify" not in on["parameters"] and off["parameters"]["certify"] is False
+
+
+@requires_reference
 def test_quality_json_file(tmp_path: Path) -> None:
     out = tmp_path / "quality.json"
     proc = icr("quality", SPHERE, *GOOD, "--json", out, "--quiet")
