@@ -603,7 +603,8 @@ def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untype
 
 
 #: ``grow`` statuses: the region is complete; some pairs of the current level need a solver.
-DONE, PENDING = 0, 1
+#: ``LEVEL``: a level is committed and the caller asked to hear of each one (progress).
+DONE, PENDING, LEVEL = 0, 1, 2
 
 
 @njit(cache=True, nogil=True)
@@ -642,6 +643,7 @@ def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, p
 def grow(  # type: ignore[no-untyped-def]
     indptr, indices, data, V, valid, start, r, edge, W, ZA, Zr, Zf, zptr, slack, mode, band,
     code, row_of, n_rows, witness, order, counts, cen, suf, visited, region, level, mark, st,
+    report,
 ):  # fmt: skip
     """Algorithm 1 for one finger in compiled code: the ``simple`` test (``mode == SIMPLE``) or
     ``exact`` (``mode == LP_INLINE``: the LP stage of :func:`_lp_zone` inside the coverage
@@ -657,7 +659,8 @@ def grow(  # type: ignore[no-untyped-def]
     ascending), ``mark`` and ``st = [n_region, n_level, n_tested, stamp, started]``. When some
     candidates of a level need a solver, the call returns ``PENDING`` with those pairs
     ``(point, zone)`` *before* committing the level; the caller caches their answers in
-    ``code`` and calls again, which redoes the level from the cache. ``counts`` gets pairs
+    ``code`` and calls again, which redoes the level from the cache. With ``report``, the call
+    also returns ``LEVEL`` after every committed level but the last (for a progress callback). ``counts`` gets pairs
     evaluated [0], zones covered by witnesses [1], candidates passed by Corollary 1 [2], and
     the LP stage's pairs settled by the necessary test [3], a witness [4] or a certificate [5].
     Returns ``(status, code, n_rows, pending)``; the region is ``region[:st[0]]`` (unsorted).
@@ -757,6 +760,8 @@ def grow(  # type: ignore[no-untyped-def]
                     nl += 1
         level[:nl] = np.sort(level[:nl])
         st[1] = nl
+        if report and nl > 0:  # the caller reports progress, then calls again
+            return LEVEL, code, n_rows, np.empty((0, 2), dtype=np.int64)
     return DONE, code, n_rows, np.empty((0, 2), dtype=np.int64)
 
 

@@ -446,17 +446,17 @@ class _FingerGrower:
 
     # -- Algorithm 1 -------------------------------------------------------------------------
     def grow(self, progress: ProgressFn | None = None, chunk: int = 256) -> tuple[np.ndarray, int]:
-        compiled = self.inclusion == "simple" or (self.inclusion == "exact" and self.certify)
-        if compiled and progress is None:
-            return self._grow_compiled()
+        if self.inclusion == "simple" or (self.inclusion == "exact" and self.certify):
+            return self._grow_compiled(progress)
         return self._grow_levels(progress, chunk)
 
-    def _grow_compiled(self) -> tuple[np.ndarray, int]:
+    def _grow_compiled(self, progress: ProgressFn | None = None) -> tuple[np.ndarray, int]:
         """Algorithm 1 in compiled code (:func:`icr_opt._kernels.grow`): the same levels,
         patches and cache as :meth:`_grow_levels`, without Python per level. For ``exact`` the
         kernel settles every LP it can prove; it returns the pairs that need a solver, whose
-        answers are cached here before it resumes."""
-        from ._kernels import DONE, LP_FILLS, LP_INLINE, LP_MISSES, MISSES, SIMPLE, grow
+        answers are cached here before it resumes. With ``progress``, it also returns after
+        each level, for the callback (as :meth:`_grow_levels` calls it)."""
+        from ._kernels import DONE, LEVEL, LP_FILLS, LP_INLINE, LP_MISSES, MISSES, SIMPLE, grow
 
         surf = self.p.surface
         indptr, indices, data, V = _graph_arrays(surf)
@@ -478,10 +478,14 @@ class _FingerGrower:
                 indptr, indices, data, V, surf.valid, int(self.p.centers[self.f]), r, edge,
                 self.W, self.ZA, self.Zr, self.Zf, self.zptr, float(tol.zone_slack), mode, band,
                 self.code, self.row_of, self.n_rows, self.witness, self.order, counts, self.cen,
-                self.suf, visited, region, level, self.mark, st,
+                self.suf, visited, region, level, self.mark, st, progress is not None,
             )  # fmt: skip
             if status == DONE:
                 break
+            if status == LEVEL:
+                assert progress is not None
+                progress(self.f, int(st[2]), int(st[0]), False)
+                continue
             for s, u in pend.tolist():  # close calls: the solver decides, once per pair
                 filled = self._polygon_fills(s, u)
                 self.code[self.row_of[s], u] = LP_FILLS if filled else LP_MISSES
@@ -491,6 +495,10 @@ class _FingerGrower:
         self.stats.certified += int(counts[5])
         if exact:  # pairs the kernel's necessary test decided
             self.stats.necessary += int((self.code[: self.n_rows] == MISSES).sum())
+        if progress is not None:
+            if st[2] > 0:  # the last level (the kernel returned DONE instead of LEVEL)
+                progress(self.f, int(st[2]), int(st[0]), False)
+            progress(self.f, int(st[2]), int(st[0]), True)
         return np.sort(region[: st[0]]), int(st[2])
 
     def _grow_levels(self, progress: ProgressFn | None, chunk: int) -> tuple[np.ndarray, int]:

@@ -88,7 +88,7 @@ def test_batched_candidates_answer_as_one_by_one(beer_can_r5):
 
 @pytest.mark.parametrize("r", [0.0, 5.0])
 def test_compiled_growth_equals_the_level_loop(beer_can_r5, r):
-    # the simple test's one-call growth (grow_simple) against the Python level loop, which the
+    # the simple test's compiled growth (_kernels.grow) against the Python level loop, which the
     # other tests and a progress callback use: the same regions, candidates and cache
     if r == 0.0:
         v = _vector("beer_can", 0.0)
@@ -279,3 +279,19 @@ def test_compiled_coplanar_groups_equal_the_numpy_grouping():
         assert np.array_equal(inverse, want) and n == want.max() + 1
         merged += len(eq) - n
     assert merged > 100
+
+
+@pytest.mark.parametrize("inclusion", ["simple", "exact"])
+def test_compiled_growth_reports_progress_as_the_level_loop(beer_can_r5, inclusion):
+    # with a progress callback the compiled growth returns after every level to report it:
+    # the same calls, with the same counts, as the Python level loop makes
+    v, p = beer_can_r5
+    for f in (0, 3):
+        compiled: list[tuple[int, int, int, bool]] = []
+        levels: list[tuple[int, int, int, bool]] = []
+        a = _FingerGrower(p, f, inclusion, "daqp", {})
+        b = _FingerGrower(p, f, inclusion, "daqp", {})
+        ra, _ = a.grow(lambda *x: compiled.append(x))  # noqa: B023 - used within the iteration
+        rb, _ = b._grow_levels(lambda *x: levels.append(x), 256)  # noqa: B023
+        assert ra.tolist() == rb.tolist()
+        assert compiled == levels and len(compiled) > 3 and compiled[-1][3], (f, inclusion)
