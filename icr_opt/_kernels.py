@@ -640,6 +640,19 @@ def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, p
 
 
 @njit(cache=True, nogil=True)
+def _visit_neighbours(indptr, indices, visited, level, nl, a):  # type: ignore[no-untyped-def]
+    """Append the mesh neighbours of vertex ``a`` not visited yet to ``level[nl:]``, marking them
+    visited; returns the new length of ``level``."""
+    for t in range(indptr[a], indptr[a + 1]):
+        z = indices[t]
+        if not visited[z]:
+            visited[z] = True
+            level[nl] = z
+            nl += 1
+    return nl
+
+
+@njit(cache=True, nogil=True)
 def grow(  # type: ignore[no-untyped-def]
     indptr, indices, data, V, valid, start, r, edge, W, ZA, Zr, Zf, zptr, slack, mode, band,
     code, row_of, n_rows, witness, order, counts, cen, suf, visited, region, level, mark, st,
@@ -671,13 +684,7 @@ def grow(  # type: ignore[no-untyped-def]
         visited[start] = True
         region[0] = start
         st[0] = 1
-        nl = 0
-        for t in range(indptr[start], indptr[start + 1]):
-            z = indices[t]
-            if not visited[z]:
-                visited[z] = True
-                level[nl] = z
-                nl += 1
+        nl = _visit_neighbours(indptr, indices, visited, level, 0, start)
         level[:nl] = np.sort(level[:nl])
         st[1] = nl
     while st[1] > 0:
@@ -749,15 +756,9 @@ def grow(  # type: ignore[no-untyped-def]
         st[2] += nl
         nl = 0
         for i in range(npass):
-            a = passed[i]
-            region[st[0]] = a
+            region[st[0]] = passed[i]
             st[0] += 1
-            for t in range(indptr[a], indptr[a + 1]):
-                z = indices[t]
-                if not visited[z]:
-                    visited[z] = True
-                    level[nl] = z
-                    nl += 1
+            nl = _visit_neighbours(indptr, indices, visited, level, nl, passed[i])
         level[:nl] = np.sort(level[:nl])
         st[1] = nl
         if report and nl > 0:  # the caller reports progress, then calls again

@@ -32,6 +32,18 @@ def beer_can_r5():
     return v, p
 
 
+def _beer_can(r: float, beer_can_r5):
+    """The beer_can reference case and its prototype at ``r`` = 0 (point contacts) or 5."""
+    if r == 5.0:
+        return beer_can_r5
+    v = _vector("beer_can", r)
+    p = build_prototype(
+        reference_surface("beer_can"), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+        patch_radius=r, tws_radius=v["tws_radius"],
+    )  # fmt: skip
+    return v, p
+
+
 def test_compiled_euclidean_patches_equal_the_python_bfs():
     s = reference_surface("RedCup_5k")
     seeds = np.random.default_rng(0).choice(s.n_vertices, 60, replace=False)
@@ -90,14 +102,7 @@ def test_batched_candidates_answer_as_one_by_one(beer_can_r5):
 def test_compiled_growth_equals_the_level_loop(beer_can_r5, r):
     # the simple test's compiled growth (_kernels.grow) against the Python level loop, which the
     # other tests and a progress callback use: the same regions, candidates and cache
-    if r == 0.0:
-        v = _vector("beer_can", 0.0)
-        p = build_prototype(
-            reference_surface("beer_can"), v["centers"], mu=v["mu"],
-            cone_edges=v["cone_edges"], patch_radius=0.0, tws_radius=v["tws_radius"],
-        )  # fmt: skip
-    else:
-        v, p = beer_can_r5
+    v, p = _beer_can(r, beer_can_r5)
     for f in range(len(p.centers)):
         a, b = _FingerGrower(p, f, "simple", None, {}), _FingerGrower(p, f, "simple", None, {})
         ra, na = a.grow()
@@ -208,14 +213,7 @@ def test_compiled_exact_growth_equals_the_level_loop(beer_can_r5, r):
     # certificates, and against every LP on DAQP (certify=False): regions and candidates. (The
     # counts differ: the compiled stage stops a candidate at its first zone no LP fills, and
     # its LP answers serve the rest of the level at once.)
-    if r == 0.0:
-        v = _vector("beer_can", 0.0)
-        p = build_prototype(
-            reference_surface("beer_can"), v["centers"], mu=v["mu"],
-            cone_edges=v["cone_edges"], patch_radius=0.0, tws_radius=v["tws_radius"],
-        )  # fmt: skip
-    else:
-        v, p = beer_can_r5
+    v, p = _beer_can(r, beer_can_r5)
     certified = 0
     for f in range(len(p.centers)):
         a = _FingerGrower(p, f, "exact", "daqp", {})
