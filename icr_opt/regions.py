@@ -8,17 +8,16 @@ the same either way.
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
+from ._threads import thread_map, usable_cpus
 from .backends.problem import LinearProgram
 from .contact import (
     ContactModel,
@@ -711,13 +710,13 @@ def grow_regions(
         g.release()  # the finger's copy of its zones is not needed after its growth
         return g, out
 
+    cpus = usable_cpus()
     if parallel is None:  # threads pay only when there is work: not for point-contact GWSs
-        parallel = (os.cpu_count() or 1) > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
+        parallel = cpus > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
     t = time.perf_counter()
     proto.room_order()  # shared by the fingers: once, before any thread starts
     if parallel:  # each thread also sets up its finger's zones (compiled, without the GIL)
-        with ThreadPoolExecutor(max_workers=min(F, os.cpu_count() or 1)) as ex:
-            out = list(ex.map(run, range(F)))
+        out = thread_map(run, range(F), workers=max(min(F, cpus), 1))
     else:
         out = [run(f) for f in range(F)]
     proto.drop_room_order()

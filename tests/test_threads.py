@@ -1,0 +1,69 @@
+"""The shared finger pool (:mod:`icr_opt._threads`): order, errors, CPU binding, fork."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import pytest
+
+from icr_opt import _threads
+
+LINUX_AFFINITY = hasattr(os, "sched_setaffinity") and hasattr(os, "sched_getaffinity")
+
+
+def test_results_come_back_in_order_from_pool_threads() -> None:
+    main = threading.get_ident()
+    out = _threads.thread_map(lambda x: (x * x, threading.get_ident()), range(9), workers=2)
+    assert [o[0] for o in out] == [x * x for x in range(9)]
+    assert all(o[1] != main for o in out)
+
+
+def test_an_error_in_a_task_reaches_the_caller_and_the_pool_still_works() -> None:
+    def boom(x: int) -> int:
+        if x == 2:
+            raise ValueError("task 2")
+        return x
+
+    with pytest.raises(ValueError, match="task 2"):
+        _threads.thread_map(boom, range(4), workers=2)
+    assert _threads.thread_map(lambda x: x + 1, range(3), workers=2) == [1, 2, 3]
+
+
+@pytest.mark.skipif(not LINUX_AFFINITY, reason="needs sched_setaffinity")
+def test_workers_are_bound_to_distinct_cpus_only_while_they_run() -> None:
+    allowed = os.sched_getaffinity(0)
+    if len(allowed) < 2:
+        pytest.skip("one usable CPU")
+    barrier = threading.Barrier(2, timeout=10)
+
+    def where(_: int) -> tuple[frozenset[int], int]:
+        mask = frozenset(os.sched_getaffinity(0))
+        barrier.wait()  # both tasks run at once, on two workers
+        return mask, threading.get_native_id()
+
+    out = _threads.thread_map(where, range(2), workers=2)
+    masks = [m for m, _ in out]
+    assert all(len(m) == 1 and m <= allowed for m in masks)
+    assert masks[0] != masks[1]  # one CPU each
+    # once their tasks are done, the workers may run anywhere again; the caller is never bound
+    for _, tid in out:
+        assert os.sched_getaffinity(tid) == allowed
+    assert os.sched_getaffinity(0) == allowed
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_forked_child_starts_its_own_pool() -> None:
+    _threads.thread_map(lambda x: x, range(2), workers=2)  # the parent's pool exists
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: its copy of the pool has no threads, so it must make a new one
+        try:
+            ok = _threads._pool is None and _threads.thread_map(lambda x: -x, [1, 2], 2) == [-1, -2]
+            os.write(w, b"1" if ok else b"0")
+        finally:
+            os._exit(0)
+    os.close(w)
+    got = os.read(r, 1)
+    os.waitpid(pid, 0)
+    assert got == b"1"
