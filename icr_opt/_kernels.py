@@ -361,8 +361,9 @@ def coplanar_groups(eq, merge_tol, h):  # type: ignore[no-untyped-def]
 def hull_vertices(simp, m):  # type: ignore[no-untyped-def]
     """Vertices of a simplicial hull ``simp : (nf, d)`` over ``m`` points.
 
-    Returns ``verts`` (the points on the hull, ascending) and ``local`` (``simp`` in vertex
-    numbers, flattened: the facet -> vertex incidence).
+    Returns ``verts`` (the points on the hull, ascending), ``local`` (``simp`` in vertex
+    numbers, flattened: the facet -> vertex incidence) and ``deg``, every vertex's number of
+    simplices.
     """
     nf, d = simp.shape
     loc = np.full(m, -1, dtype=np.int64)
@@ -377,10 +378,13 @@ def hull_vertices(simp, m):  # type: ignore[no-untyped-def]
             verts[nv] = i
             nv += 1
     local = np.empty(nf * d, dtype=np.int64)
+    deg = np.zeros(nv, dtype=np.int64)
     for j in range(nf):
         for k in range(d):
-            local[j * d + k] = loc[simp[j, k]]
-    return verts[:nv], local
+            i = loc[simp[j, k]]
+            local[j * d + k] = i
+            deg[i] += 1
+    return verts[:nv], local, deg
 
 
 @njit(cache=True, nogil=True)

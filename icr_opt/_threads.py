@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Callable, Iterable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -70,9 +70,8 @@ def _bound(fn: Callable[[Any], T]) -> Callable[[Any], T]:
     return run
 
 
-def thread_map(fn: Callable[[Any], T], items: Iterable[Any], workers: int) -> list[T]:
-    """``[fn(x) for x in items]`` on up to ``workers`` threads of the shared pool (at least
-    ``workers`` threads, created on first use and grown when a call asks for more)."""
+def _get_pool(workers: int) -> ThreadPoolExecutor:
+    """The shared pool, with at least ``workers`` threads (created or replaced as needed)."""
     global _pool, _size
     with _lock:
         if _pool is None or _size < workers:
@@ -84,8 +83,19 @@ def thread_map(fn: Callable[[Any], T], items: Iterable[Any], workers: int) -> li
             )
             _size = workers
             _next_slot[0] = 0
-        pool = _pool
-    return list(pool.map(_bound(fn), items))
+        return _pool
+
+
+def thread_map(fn: Callable[[Any], T], items: Iterable[Any], workers: int) -> list[T]:
+    """``[fn(x) for x in items]`` on up to ``workers`` threads of the shared pool (at least
+    ``workers`` threads, created on first use and grown when a call asks for more)."""
+    return list(_get_pool(workers).map(_bound(fn), items))
+
+
+def submit(fn: Callable[[Any], T], arg: Any) -> Future[T]:
+    """``fn(arg)`` on a worker of the shared pool (bound to its CPU while it runs), for work
+    that overlaps the caller's own; the pool has at least :func:`usable_cpus` threads."""
+    return _get_pool(max(usable_cpus(), 2)).submit(_bound(fn), arg)
 
 
 def _forget_in_child() -> None:

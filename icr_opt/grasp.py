@@ -20,6 +20,7 @@ from .contact import ContactModel, Patches, compute_patches, primitive_wrenches,
 from .exceptions import InputError, NotForceClosure
 from .hull import WrenchSpace, compute_wrench_space
 from .surface import Surface
+from .tolerances import tol
 
 __all__ = ["GraspSpaces", "grasp_spaces", "surface_wrenches"]
 
@@ -50,6 +51,34 @@ def surface_wrenches(surface: Surface, model: ContactModel) -> np.ndarray:
         cache.clear()
         cache[key] = W
     return cache[key]
+
+
+def _overlap_hulls(WI: np.ndarray, require_force_closure: bool) -> bool:
+    """Whether the patch grasp's hull may start beside ``GWS_I``'s (on another CPU).
+
+    With ``require_force_closure`` a prototype that is not force closure must fail before the
+    patch hull is paid for, so the two overlap only when the centre wrenches ``WI`` carry a
+    certificate that the origin is inside ``GWS_I``: weights ``lam > 0`` with ``WI.T @ lam = 0``
+    (here the all-ones vector projected onto the null space of ``WI.T``) and rank 6 make the
+    origin a strictly positive combination of wrenches spanning R^6. ``GWS_I``'s hull still
+    decides; only when the two disagree (a prototype at the edge of force closure) does the
+    patch hull run on unused, its answer dropped.
+    """
+    from ._threads import usable_cpus
+
+    if usable_cpus() < 2:
+        return False
+    if not require_force_closure:
+        return True
+    if len(WI) < 7:
+        return False
+    G = WI.T @ WI
+    s = np.linalg.eigvalsh(G)
+    if not s[0] > tol.rank_relative**2 * s[-1]:
+        return False
+    one = np.ones(len(WI))
+    lam = one - WI @ np.linalg.solve(G, WI.T @ one)
+    return bool(lam.min() > 1e-6 and np.abs(WI.T @ lam).max() < 1e-9 * len(WI))
 
 
 def grasp_spaces(
@@ -102,7 +131,19 @@ def grasp_spaces(
             stacklevel=3,
         )
     t1 = time.perf_counter()
-    gws_I = compute_wrench_space(*wrench_matrix(W, I), qhull_options=conv.qhull)
+    WI = wrench_matrix(W, I)
+    same = r == 0 or len(grasp) == len(I)  # every patch is its centre alone: the same hull
+    pending = None
+    if not same:  # say what the hull costs, refuse one over max_facets (guard.py)
+        from .guard import check_hull_size
+
+        check_hull_size(len(grasp) * model.n_wrenches, max_facets)
+        if _overlap_hulls(WI[0], require_force_closure):
+            from ._threads import submit
+
+            Wg = wrench_matrix(W, grasp)
+            pending = submit(lambda a: compute_wrench_space(*a, qhull_options=conv.qhull), Wg)
+    gws_I = compute_wrench_space(*WI, qhull_options=conv.qhull)
     if require_force_closure and not gws_I.force_closure:
         why = (
             f"its wrenches are flat (affine rank < 6, linear rank {gws_I.rank})"
@@ -110,12 +151,11 @@ def grasp_spaces(
             else "the origin is not strictly inside its GWS"
         )
         raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
-    if r == 0 or len(grasp) == len(I):  # every patch is its centre alone: the same hull
+    if same:
         gws = gws_I
-    else:  # say what the hull costs, refuse one over max_facets (guard.py)
-        from .guard import check_hull_size
-
-        check_hull_size(len(grasp) * model.n_wrenches, max_facets)
+    elif pending is not None:
+        gws = pending.result()
+    else:
         gws = compute_wrench_space(*wrench_matrix(W, grasp), qhull_options=conv.qhull)
     timings = {"prepare_s": t1 - t0, "hull_s": time.perf_counter() - t1}
     return GraspSpaces(I, model, r, metric, W, pt, grasp, gws_I, gws, timings)

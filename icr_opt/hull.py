@@ -211,14 +211,16 @@ def compute_wrench_space(
     nf, d = simp.shape
     # unit normals in place; a merge is possible only when two rounded rows hash alike
     h, clash = normalize_and_hash(eq, float(merge_tol) if merge_tol > 0 else 1.0, _MIX)
-    verts, local = hull_vertices(simp, m)
+    verts, local, deg = hull_vertices(simp, m)
     nv = len(verts)
     if merge_tol > 0 and clash and nf:
         inverse, n_groups = coplanar_groups(eq, float(merge_tol), h)  # = _coplanar_groups
     else:
         n_groups = nf
     inc = None  # the vertex -> facet incidence: built here only when merging needs it
+    degrees = None
     if n_groups == nf:  # nothing to merge (the usual case): facet j is simplex j
+        degrees = deg
         A, b = np.ascontiguousarray(eq[:, :6]), -eq[:, 6]
         fv = sp.csr_matrix(
             (np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d)), shape=(nf, nv)
@@ -234,4 +236,4 @@ def compute_wrench_space(
         inc.data[:] = True
         inc.sort_indices()
         fv = inc.T.tocsr()
-    return WrenchSpace(W, point_of, edge_of, A, b, verts, fv, int(nf), rank, inc)
+    return WrenchSpace(W, point_of, edge_of, A, b, verts, fv, int(nf), rank, inc, degrees)

@@ -66,7 +66,9 @@ def test_cone_edges_unit_and_angle(v, mu, L):
     n = n / np.linalg.norm(n)
     R = normal_rotations(n[None])[0]
     assert np.allclose(R @ R.T, np.eye(3), atol=1e-12) and np.isclose(np.linalg.det(R), 1)
-    assert np.allclose(R @ [0, 0, 1], n, atol=1e-12)
+    # the contract takes R = I below an angle of 1e-10 rad (and diag(1, -1, -1) within it of
+    # pi), so R e_z may miss n by up to that angle there
+    assert np.allclose(R @ [0, 0, 1], n, atol=1.01e-10)
     f = cone_edges(n[None], mu, L)[0]
     assert np.allclose(np.linalg.norm(f, axis=1), 1.0)
     assert np.allclose(f @ n, np.cos(np.arctan(mu)))

@@ -279,6 +279,23 @@ def test_compiled_coplanar_groups_equal_the_numpy_grouping():
     assert merged > 100
 
 
+def test_hull_vertex_degrees_count_the_facets_of_every_vertex():
+    # the degrees come from the compiled vertex pass when no facet merges, and from the merged
+    # incidence otherwise; both must equal the facet count of every vertex's incidence row
+    from icr_opt.datasets import load_surface
+    from icr_opt.hull import compute_wrench_space
+    from icr_opt.objects import prototype_grasp
+
+    s = load_surface("builtin:cup")
+    p = build_prototype(s, prototype_grasp("cup"), mu=1.0, alpha=0.56, patch_radius=3.0)
+    generic = compute_wrench_space(np.random.default_rng(5).normal(size=(60, 6)))
+    assert generic._degrees is not None  # no coplanar facets: the compiled counts
+    assert p.gws.n_simplices > p.gws.n_facets  # the cup's flat regions merge
+    for ws in (generic, p.gws):
+        counts = np.diff(ws.incidence.indptr)
+        assert np.array_equal(ws.vertex_degrees(), counts)
+
+
 @pytest.mark.parametrize("inclusion", ["simple", "exact"])
 def test_compiled_growth_reports_progress_as_the_level_loop(beer_can_r5, inclusion):
     # with a progress callback the compiled growth returns after every level to report it:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import threading
 
+import numpy as np
 import pytest
 
 from icr_opt import _threads
@@ -67,3 +68,21 @@ def test_a_forked_child_starts_its_own_pool() -> None:
     got = os.read(r, 1)
     os.waitpid(pid, 0)
     assert got == b"1"
+
+
+def test_the_patch_hull_overlaps_gws_i_only_with_a_force_closure_certificate(monkeypatch) -> None:
+    from icr_opt import grasp
+
+    monkeypatch.setattr(_threads, "usable_cpus", lambda: 2)
+    rng = np.random.default_rng(0)
+    half = rng.normal(size=(14, 6))
+    around = np.vstack([half, -half]) + 0.01 * rng.normal(size=(28, 6))  # about the origin
+    assert grasp._overlap_hulls(around, True)
+    one_side = np.abs(around)  # every wrench in one orthant: the origin is outside
+    assert not grasp._overlap_hulls(one_side, True)
+    flat = around.copy()
+    flat[:, 5] = 0.0  # rank 5
+    assert not grasp._overlap_hulls(flat, True)
+    assert grasp._overlap_hulls(one_side, False)  # nothing to refuse first: always overlap
+    monkeypatch.setattr(_threads, "usable_cpus", lambda: 1)
+    assert not grasp._overlap_hulls(around, True)  # one CPU: nothing to gain
