@@ -7,19 +7,22 @@ one, a scheduler tick later (4 ms here). Measured on the 2-core CI machine, four
 compiled tasks after a qhull call took 19.4-27 ms (median 27) on fresh or plain pooled
 threads, and 19.3-19.7 ms (median 19.4) when each worker first moves itself onto its own CPU.
 
-So each worker of the pool has a slot, and for the length of a task it is bound to the slot's
-CPU among those the process may use (``os.sched_setaffinity`` of the calling thread), then
-released to all of them again: an idle worker is never pinned, and a task that cannot be bound
-(another platform, a changed CPU set) simply runs where the scheduler puts it. The pool is
-created on first use and dropped in a forked child, whose copy of it has no threads.
+So a map runs on the caller and ``workers - 1`` threads of a persistent pool, and for the
+length of the map participant ``k`` is bound to the ``k``-th CPU the process may use
+(``os.sched_setaffinity`` of the calling thread), then released to all of them again: an idle
+worker is never pinned, the caller keeps its own mask afterwards, and a participant that cannot
+be bound (another platform, a changed CPU set) simply runs where the scheduler puts it. The
+caller taking part saves a thread wake-up, which is what made threads lose on point contacts.
+The pool is created on first use and dropped in a forked child, whose copy has no threads.
 """
 
 from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -27,8 +30,6 @@ T = TypeVar("T")
 _lock = threading.Lock()
 _pool: ThreadPoolExecutor | None = None
 _size = 0
-_slots = threading.local()
-_next_slot = [0]
 
 
 def usable_cpus() -> int:
@@ -41,33 +42,25 @@ def usable_cpus() -> int:
     return os.cpu_count() or 1
 
 
-def _take_slot() -> None:
-    with _lock:
-        _slots.slot = _next_slot[0]
-        _next_slot[0] += 1
-
-
-def _bound(fn: Callable[[Any], T]) -> Callable[[Any], T]:
-    """``fn`` run with the worker bound to its slot's CPU (where the OS allows it)."""
-    if not hasattr(os, "sched_setaffinity"):
-        return fn
-
-    def run(x: Any) -> T:
+@contextmanager
+def bound_to(k: int) -> Iterator[None]:
+    """Bind the calling thread to the ``k``-th CPU it may use (cyclically) for the block, then
+    release it to all of them again; a no-op where the OS has no affinity call or refuses."""
+    cpus: list[int] = []
+    if hasattr(os, "sched_setaffinity"):
         try:
             cpus = sorted(os.sched_getaffinity(0))
-            os.sched_setaffinity(0, {cpus[getattr(_slots, "slot", 0) % len(cpus)]})
+            os.sched_setaffinity(0, {cpus[k % len(cpus)]})
         except (OSError, ValueError):  # not allowed, or the set changed: run unbound
             cpus = []
-        try:
-            return fn(x)
-        finally:
-            if cpus:
-                try:
-                    os.sched_setaffinity(0, cpus)
-                except OSError:  # pragma: no cover - the set shrank meanwhile
-                    pass
-
-    return run
+    try:
+        yield
+    finally:
+        if cpus:
+            try:
+                os.sched_setaffinity(0, cpus)
+            except OSError:  # pragma: no cover - the set shrank meanwhile
+                pass
 
 
 def _get_pool(workers: int) -> ThreadPoolExecutor:
@@ -78,24 +71,60 @@ def _get_pool(workers: int) -> ThreadPoolExecutor:
             old, _pool, _size = _pool, None, 0
             if old is not None:
                 old.shutdown(wait=False)
-            _pool = ThreadPoolExecutor(
-                max_workers=workers, thread_name_prefix="icr_opt", initializer=_take_slot
-            )
+            _pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="icr_opt")
             _size = workers
-            _next_slot[0] = 0
         return _pool
 
 
 def thread_map(fn: Callable[[Any], T], items: Iterable[Any], workers: int) -> list[T]:
-    """``[fn(x) for x in items]`` on up to ``workers`` threads of the shared pool (at least
-    ``workers`` threads, created on first use and grown when a call asks for more)."""
-    return list(_get_pool(workers).map(_bound(fn), items))
+    """``[fn(x) for x in items]`` on ``workers`` threads: the caller and ``workers - 1`` threads
+    of the shared pool, each bound to its own CPU while it runs and taking the next item when
+    it is done with one. The first failing item's exception is raised (after the others have
+    stopped); no item starts after a failure."""
+    todo = list(items)
+    n = min(workers, len(todo))
+    if n <= 1:
+        return [fn(x) for x in todo]
+    results: list[Any] = [None] * len(todo)
+    errors: list[tuple[int, BaseException]] = []
+    state = [0]
+    lock = threading.Lock()
+
+    def work(k: int) -> None:
+        with bound_to(k):
+            while True:
+                with lock:
+                    i = state[0]
+                    state[0] += 1
+                    if i >= len(todo) or errors:
+                        return
+                try:
+                    results[i] = fn(todo[i])
+                except BaseException as e:  # noqa: BLE001 - re-raised in the caller
+                    with lock:
+                        errors.append((i, e))
+                    return
+
+    pool = _get_pool(n - 1)
+    futures = [pool.submit(work, k) for k in range(1, n)]
+    work(0)
+    for f in futures:
+        f.result()
+    if errors:
+        raise min(errors, key=lambda e: e[0])[1]
+    return results
 
 
 def submit(fn: Callable[[Any], T], arg: Any) -> Future[T]:
-    """``fn(arg)`` on a worker of the shared pool (bound to its CPU while it runs), for work
-    that overlaps the caller's own; the pool has at least :func:`usable_cpus` threads."""
-    return _get_pool(max(usable_cpus(), 2)).submit(_bound(fn), arg)
+    """``fn(arg)`` on a worker of the shared pool, bound to the second usable CPU while it
+    runs (the caller's own work goes in :func:`bound_to` ``(0)``), for work that overlaps the
+    caller's."""
+
+    def run(x: Any) -> T:
+        with bound_to(1):
+            return fn(x)
+
+    return _get_pool(1).submit(run, arg)
 
 
 def _forget_in_child() -> None:

@@ -53,8 +53,13 @@ def surface_wrenches(surface: Surface, model: ContactModel) -> np.ndarray:
     return cache[key]
 
 
+#: ``GWS_I``'s hull overlaps the patch hull only when that is estimated this small (about 0.1 s):
+#: past it ``GWS_I``'s 1-2 ms are under 1 % of the run.
+OVERLAP_MAX_FACETS = 50_000
+
+
 def _overlap_hulls(WI: np.ndarray, require_force_closure: bool) -> bool:
-    """Whether the patch grasp's hull may start beside ``GWS_I``'s (on another CPU).
+    """Whether ``GWS_I``'s hull may run beside the patch grasp's (on another CPU).
 
     With ``require_force_closure`` a prototype that is not force closure must fail before the
     patch hull is paid for, so the two overlap only when the centre wrenches ``WI`` carry a
@@ -62,7 +67,7 @@ def _overlap_hulls(WI: np.ndarray, require_force_closure: bool) -> bool:
     (here the all-ones vector projected onto the null space of ``WI.T``) and rank 6 make the
     origin a strictly positive combination of wrenches spanning R^6. ``GWS_I``'s hull still
     decides; only when the two disagree (a prototype at the edge of force closure) does the
-    patch hull run on unused, its answer dropped.
+    error come after the patch hull instead of before it.
     """
     from ._threads import usable_cpus
 
@@ -137,13 +142,20 @@ def grasp_spaces(
     if not same:  # say what the hull costs, refuse one over max_facets (guard.py)
         from .guard import check_hull_size
 
-        check_hull_size(len(grasp) * model.n_wrenches, max_facets)
-        if _overlap_hulls(WI[0], require_force_closure):
-            from ._threads import submit
+        est = check_hull_size(len(grasp) * model.n_wrenches, max_facets)
+        if est.facets <= OVERLAP_MAX_FACETS and _overlap_hulls(WI[0], require_force_closure):
+            from ._threads import submit  # GWS_I beside the patch hull, on another CPU
 
-            Wg = wrench_matrix(W, grasp)
-            pending = submit(lambda a: compute_wrench_space(*a, qhull_options=conv.qhull), Wg)
-    gws_I = compute_wrench_space(*WI, qhull_options=conv.qhull)
+            pending = submit(lambda a: compute_wrench_space(*a, qhull_options=conv.qhull), WI)
+    if pending is None:
+        gws_I = compute_wrench_space(*WI, qhull_options=conv.qhull)
+        gws = gws_I if same else None
+    else:  # the patch hull here: its memory stays with this thread's allocator for what follows
+        from ._threads import bound_to
+
+        with bound_to(0):
+            gws = compute_wrench_space(*wrench_matrix(W, grasp), qhull_options=conv.qhull)
+        gws_I = pending.result()
     if require_force_closure and not gws_I.force_closure:
         why = (
             f"its wrenches are flat (affine rank < 6, linear rank {gws_I.rank})"
@@ -151,11 +163,7 @@ def grasp_spaces(
             else "the origin is not strictly inside its GWS"
         )
         raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
-    if same:
-        gws = gws_I
-    elif pending is not None:
-        gws = pending.result()
-    else:
+    if gws is None:
         gws = compute_wrench_space(*wrench_matrix(W, grasp), qhull_options=conv.qhull)
     timings = {"prepare_s": t1 - t0, "hull_s": time.perf_counter() - t1}
     return GraspSpaces(I, model, r, metric, W, pt, grasp, gws_I, gws, timings)

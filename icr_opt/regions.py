@@ -49,9 +49,11 @@ __all__ = [
     "default_solver",
 ]
 
-#: Fingers grow in threads by default only when the GWS has at least this many facets (below
-#: it, starting the threads costs more than the growth).
-PARALLEL_FACETS = 5000
+#: Fingers grow in threads by default when the GWS has at least this many facets. Since the
+#: caller grows fingers itself beside one pool thread (:func:`icr_opt._threads.thread_map`),
+#: threads pay even on point contacts (beer_can r = 0: 5.8 -> 4.5 ms; the built-in cup: 9.0 ms
+#: either way for ``simple``, 11.1 -> 10.0 ms for ``exact``), so there is no lower bound.
+PARALLEL_FACETS = 0
 
 #: ``progress(finger, visited, region_size, done)``; called from worker threads.
 ProgressFn = Callable[[int, int, int, bool], None]
@@ -711,7 +713,7 @@ def grow_regions(
         return g, out
 
     cpus = usable_cpus()
-    if parallel is None:  # threads pay only when there is work: not for point-contact GWSs
+    if parallel is None:  # see PARALLEL_FACETS
         parallel = cpus > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
     t = time.perf_counter()
     proto.room_order()  # shared by the fingers: once, before any thread starts

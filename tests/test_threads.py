@@ -13,11 +13,20 @@ from icr_opt import _threads
 LINUX_AFFINITY = hasattr(os, "sched_setaffinity") and hasattr(os, "sched_getaffinity")
 
 
-def test_results_come_back_in_order_from_pool_threads() -> None:
+def test_results_come_back_in_order_from_the_caller_and_a_pool_thread() -> None:
     main = threading.get_ident()
-    out = _threads.thread_map(lambda x: (x * x, threading.get_ident()), range(9), workers=2)
+    barrier = threading.Barrier(2, timeout=10)
+
+    def task(x: int) -> tuple[int, int]:
+        if x < 2:  # the first two items run at once: one on the caller, one on the pool
+            barrier.wait()
+        return x * x, threading.get_ident()
+
+    out = _threads.thread_map(task, range(9), workers=2)
     assert [o[0] for o in out] == [x * x for x in range(9)]
-    assert all(o[1] != main for o in out)
+    who = {o[1] for o in out}
+    assert len(who) == 2 and main in who
+    assert _threads.thread_map(task, [5], workers=2) == [(25, main)]  # one item: no thread
 
 
 def test_an_error_in_a_task_reaches_the_caller_and_the_pool_still_works() -> None:
@@ -40,14 +49,14 @@ def test_workers_are_bound_to_distinct_cpus_only_while_they_run() -> None:
 
     def where(_: int) -> tuple[frozenset[int], int]:
         mask = frozenset(os.sched_getaffinity(0))
-        barrier.wait()  # both tasks run at once, on two workers
+        barrier.wait()  # both tasks run at once, on the caller and on a pool thread
         return mask, threading.get_native_id()
 
     out = _threads.thread_map(where, range(2), workers=2)
     masks = [m for m, _ in out]
     assert all(len(m) == 1 and m <= allowed for m in masks)
     assert masks[0] != masks[1]  # one CPU each
-    # once their tasks are done, the workers may run anywhere again; the caller is never bound
+    # once the map is done, every participant (the caller among them) may run anywhere again
     for _, tid in out:
         assert os.sched_getaffinity(tid) == allowed
     assert os.sched_getaffinity(0) == allowed
