@@ -43,7 +43,8 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
     zone's end. Since ``|a_t| = 1``, ``a_t . w - rho_t >= (a_t . c - rho_t) - |w - c|``: once
     ``suf[t] - |w - c|`` (less a rounding guard) is at least ``slack``, every remaining row is met
     and the scan stops with the answer it would have reached; the bound is looked at every
-    :data:`SCAN_BLOCK` rows. A scan that reads every row makes its wrench the new centre.
+    :data:`SCAN_BLOCK` rows. A scan that reads every row makes its wrench the new centre when
+    its least margin is larger than the centre's (``suf`` at the zone's first row).
     """
     K = W.shape[1]
     a0 = zptr[u]
@@ -87,7 +88,15 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
                 break
             t = e
         if ok:
-            if full:  # every row read: this wrench becomes the zone's centre
+            if full:  # every row read: this wrench becomes the centre if it is deeper
+                least = np.inf
+                for t in range(a0, a1):
+                    v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3
+                    v = v + ZA[t, 4] * w4 + ZA[t, 5] * w5
+                    if v - Zr[t] < least:
+                        least = v - Zr[t]
+                if have and least <= suf[a0]:  # no deeper than the centre: keep that
+                    return FILLS
                 least = np.inf
                 for t in range(a1 - 1, a0 - 1, -1):
                     v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3
