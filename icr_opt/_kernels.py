@@ -516,7 +516,7 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band):  # type: ignore[no-u
             if ok:
                 return FILLS, C, rho
     if band >= 0.0:
-        lo, hi = game_bounds(C, rho, 50 * (m + K))
+        lo, hi = game_bounds(C, rho, 50 * (m + K), 0.0, -band)
         if lo >= 0.0:
             return LP_FILLS, C, rho
         if hi < -band:
@@ -879,7 +879,7 @@ def _game_tableau(C, rho, idx, q, max_pivots, lam, y):  # type: ignore[no-untype
 
 
 @njit(cache=True, nogil=True)
-def game_bounds(C, rho, max_pivots):  # type: ignore[no-untyped-def]
+def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf):  # type: ignore[no-untyped-def]
     """Certified bounds ``lo <= v <= hi`` on ``v = max_{lambda in simplex} min_t (C lambda - rho)_t``,
     the value of Proposition 1's LP as a matrix game (``v >= 0``: the zone is met).
 
@@ -891,7 +891,9 @@ def game_bounds(C, rho, max_pivots):  # type: ignore[no-untyped-def]
     max_l sum_t y_t (C_tl - rho_t)`` (``y`` on the subset, a mixed strategy over all rows)
     bounds every convex combination (a Farkas certificate when negative). Rounding in the
     simplex can only loosen them, never make them wrong. Returns ``(lo, hi)``; ``(-inf, inf)``
-    when the pivot budget runs out.
+    when the pivot budget runs out. With ``stop_lo`` / ``stop_hi`` it returns as soon as ``lo
+    >= stop_lo`` or ``hi < stop_hi`` (both bounds only tighten from round to round, so that
+    decision is final).
     """
     m, K = C.shape
     if m == 0:
@@ -949,7 +951,7 @@ def game_bounds(C, rho, max_pivots):  # type: ignore[no-untyped-def]
             val[t] = acc / tot - rho[t]
             low = min(low, val[t])
         lo = max(lo, low)
-        if lo >= hi - 1e-13 * (1.0 + abs(hi)):
+        if lo >= hi - 1e-13 * (1.0 + abs(hi)) or lo >= stop_lo or hi < stop_hi:
             return lo, hi
         # add the K + 1 rows outside the subset that lambda misses most, below hi
         added = 0
