@@ -191,6 +191,29 @@ def test_game_bounds_bracket_the_lp_value_tightly():
         assert lo <= v + 1e-9 and v - 1e-9 <= hi and hi - lo <= 1e-9, (trial, lo, v, hi)
 
 
+def test_game_bounds_stopping_early_decide_as_the_converged_bounds():
+    # with stops at lo >= 0 and hi < -band the certificate returns as soon as it can decide;
+    # the decision (filled / not filled / a solver's) must be the converged one
+    from icr_opt._kernels import game_bounds
+
+    def decide(lo: float, hi: float, band: float) -> int:
+        return 1 if lo >= 0.0 else (-1 if hi < -band else 0)
+
+    rng = np.random.default_rng(2)
+    early = 0
+    for trial in range(400):
+        m, K = int(rng.integers(1, 60)), int(rng.integers(2, 12))
+        C = rng.normal(size=(m, K))
+        rho = 0.5 * rng.normal(size=m) + 0.5 * rng.normal()
+        band = [1e-5, 0.05, 0.5][trial % 3]
+        lo, hi = game_bounds(C, rho, 10_000)
+        slo, shi = game_bounds(C, rho, 10_000, 0.0, -band)
+        assert decide(slo, shi, band) == decide(lo, hi, band), trial
+        assert slo <= lo + 1e-12 and shi >= hi - 1e-12  # never tighter than converged
+        early += hi - lo < 1e-9 < shi - slo
+    assert early > 20  # the stops do cut rounds
+
+
 def test_game_bounds_certificates_hold_by_themselves():
     # lo is met by an explicit convex combination; hi < 0 is a Farkas vector: recheck both from
     # the definitions (every convex combination is a mix of the K vertices e_l)
