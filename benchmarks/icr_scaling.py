@@ -92,7 +92,7 @@ def run(
             try:
                 res, wall = C.timed(
                     compute_regions, surf, centers, mu=mu, alpha=alpha, patch_radius=r,
-                    inclusion=inclusion, parallel=False,
+                    inclusion=inclusion,
                 )  # fmt: skip
             except ICRError as exc:  # recorded, not fatal: one refused grasp keeps the others
                 rows.append(dict(grasp=g, centers=" ".join(str(int(c)) for c in centers),
@@ -122,7 +122,6 @@ def run(
                 with C.peak_memory() as pm:
                     compute_regions(
                         surf, centers, mu=mu, alpha=alpha, patch_radius=r, inclusion=inclusion,
-                        parallel=False,
                     )  # fmt: skip
                 row["peak_mb"] = pm.mb
             rows.append(row)
@@ -231,7 +230,7 @@ def report(rows: list[dict[str, Any]], command: str, out: Path) -> str:
     refused = [row for row in rows if row["error"]]
     text = (
         f"Medians over the {n_g} grasps per radius (inclusion `{rows[0]['inclusion']}`, one run "
-        f"each, fingers grown serially). Fitted exponents of time ~ \\|G\\|^k: total "
+        f"each, fingers in threads as by default). Fitted exponents of time ~ \\|G\\|^k: total "
         f"{k_total:.2f}, hull {k_hull:.2f}, regions {k_reg:.2f}. Process max RSS "
         f"{C.max_rss_mb():.0f} MiB."
     )

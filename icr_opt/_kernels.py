@@ -309,8 +309,10 @@ def normalize_and_hash(eq, merge_tol, mix):  # type: ignore[no-untyped-def]
         nrm = np.sqrt(s)
         acc = np.int64(0)
         for k in range(7):
-            x = eq[j, k] / nrm
-            eq[j, k] = x
+            x = eq[j, k]
+            if nrm != 1.0:  # qhull's normal is exactly unit for about 2 in 3 facets: x / 1 = x
+                x = x / nrm
+                eq[j, k] = x
             acc += np.int64(np.rint(x / merge_tol)) * mix[k]
         h[j] = acc
     # duplicates among the hashes, by open addressing (no sort)
@@ -423,6 +425,25 @@ def room_order(by_room, fptr, fidx, A, rho):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
+def vertex_rows(rptr, ridx, deg):  # type: ignore[no-untyped-def]
+    """Every hull vertex's facets in room order, from :func:`room_order`'s vertex lists: vertex
+    ``v`` lies on the room positions ``vrows[vptr[v] : vptr[v + 1]]``, ascending (``deg``: each
+    vertex's number of facets). For :func:`finger_zones_gather`."""
+    nv = len(deg)
+    vptr = np.zeros(nv + 1, dtype=np.int64)
+    for v in range(nv):
+        vptr[v + 1] = vptr[v] + deg[v]
+    pos = vptr[:nv].copy()
+    vrows = np.empty(vptr[nv], dtype=np.int32)
+    for t in range(len(rptr) - 1):
+        for q in range(rptr[t], rptr[t + 1]):
+            v = ridx[q]
+            vrows[pos[v]] = np.int32(t)
+            pos[v] += 1
+    return vptr, vrows
+
+
+@njit(cache=True, nogil=True)
 def finger_zones(rptr, ridx, by_room, zone_local, deg, RA, Rr, with_facets):  # type: ignore[no-untyped-def]
     """A finger's zones stored contiguously, each zone's facets tightest first (module docstring).
 
@@ -451,6 +472,33 @@ def finger_zones(rptr, ridx, by_room, zone_local, deg, RA, Rr, with_facets):  # 
                 if with_facets:
                     Zf[p] = by_room[t]
                 pos[u] = p + 1
+    return zptr, ZA, Zr, Zf
+
+
+@njit(cache=True, nogil=True)
+def finger_zones_gather(vptr, vrows, by_room, zsel, RA, Rr, with_facets):  # type: ignore[no-untyped-def]
+    """:func:`finger_zones` by gathering each zone's rows through :func:`vertex_rows` instead of
+    scanning every facet: the same arrays. Faster while ``RA`` stays in cache (it reads only
+    the finger's rows, but at random); zone ``u`` is that of hull vertex ``zsel[u]``."""
+    nz = len(zsel)
+    zptr = np.zeros(nz + 1, dtype=np.int64)
+    for u in range(nz):
+        v = zsel[u]
+        zptr[u + 1] = zptr[u] + vptr[v + 1] - vptr[v]
+    ZA = np.empty((zptr[nz], 6), dtype=np.float64)
+    Zr = np.empty(zptr[nz], dtype=np.float64)
+    Zf = np.empty(zptr[nz] if with_facets else 0, dtype=np.int64)
+    for u in range(nz):
+        v = zsel[u]
+        p = zptr[u]
+        for q in range(vptr[v], vptr[v + 1]):
+            t = vrows[q]
+            for k in range(6):
+                ZA[p, k] = RA[t, k]
+            Zr[p] = Rr[t]
+            if with_facets:
+                Zf[p] = by_room[t]
+            p += 1
     return zptr, ZA, Zr, Zf
 
 

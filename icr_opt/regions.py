@@ -55,6 +55,14 @@ __all__ = [
 #: either way for ``simple``, 11.1 -> 10.0 ms for ``exact``), so there is no lower bound.
 PARALLEL_FACETS = 0
 
+#: A finger gathers its zones' rows through every vertex's facet list (cache-bound reads, only
+#: its own rows) on hulls up to this many facets, and scans every facet in room order (reads in
+#: sequence) on larger ones. Gathering took the growth (room order and fingers) from 19.2 to
+#: 18.6 ms on beer_can r = 5 (30,146 facets) and from 27.1 to 24.5 ms on RedCup r = 0.005
+#: (70,172), but from 59 to 67 ms on the sphere at r = 5 (113,115), from 101 to 112 ms on
+#: beer_can r = 10 and from 104 to 133 ms on RedCup r = 0.01 (235,383 facets, 13 MB of rows).
+GATHER_FACETS = 80_000
+
 #: ``progress(finger, visited, region_size, done)``; called from worker threads.
 ProgressFn = Callable[[int, int, int, bool], None]
 
@@ -96,19 +104,26 @@ class Prototype:
             self._cache["by_room"] = key & ((1 << bits) - 1)
         return self._cache["by_room"]
 
-    def room_order(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def room_order(self) -> tuple[np.ndarray, ...]:
         """The facets in :meth:`facets_by_room` order as contiguous copies (vertex lists as CSR,
-        normals, shifted offsets; :func:`icr_opt._kernels.room_order`), cached until
-        :meth:`drop_room_order`. Region growth builds them once, before its threads start."""
+        normals, shifted offsets; :func:`icr_opt._kernels.room_order`), and on hulls of at most
+        :data:`GATHER_FACETS` facets every vertex's facets in that order
+        (:func:`icr_opt._kernels.vertex_rows`), cached until :meth:`drop_room_order`. Region
+        growth builds them once, before its threads start."""
         if "room" not in self._cache:
-            from ._kernels import room_order
+            from ._kernels import room_order, vertex_rows
 
             fv = self.gws.facet_vertex_incidence()
-            self._cache["room"] = room_order(
+            rptr, ridx, RA, Rr = room_order(
                 self.facets_by_room(), fv.indptr.astype(np.int64), fv.indices,
                 np.ascontiguousarray(self.zones.A, dtype=np.float64),
                 np.ascontiguousarray(self.zones.rho, dtype=np.float64),
             )  # fmt: skip
+            if len(Rr) <= GATHER_FACETS:
+                vptr, vrows = vertex_rows(rptr, ridx, self.gws.vertex_degrees())
+                self._cache["room"] = (rptr, ridx, RA, Rr, vptr, vrows)
+            else:
+                self._cache["room"] = (rptr, ridx, RA, Rr)
         return self._cache["room"]
 
     def drop_room_order(self) -> None:
@@ -121,9 +136,15 @@ class Prototype:
         """The zones ``zsel`` stored contiguously, each zone's facets tightest first: ``(zptr,
         ZA, Zr, Zf)`` with zone ``u`` the rows ``zptr[u] : zptr[u + 1]`` of ``ZA @ w >= Zr``, and
         with ``with_facets`` the facet of every row in ``Zf`` (else ``Zf`` is empty)."""
-        from ._kernels import finger_zones
+        from ._kernels import finger_zones, finger_zones_gather
 
-        rptr, ridx, RA, Rr = self.room_order()
+        room = self.room_order()
+        rptr, ridx, RA, Rr = room[:4]
+        if len(room) == 6:  # a small hull: gather the finger's rows
+            zsel = np.ascontiguousarray(zsel, dtype=np.int64)
+            return finger_zones_gather(
+                room[4], room[5], self.facets_by_room(), zsel, RA, Rr, with_facets
+            )
         zone_local = np.full(len(self.gws.vertices), -1, dtype=np.int64)
         zone_local[zsel] = np.arange(len(zsel))
         deg = self.zones.degrees()[zsel]

@@ -302,6 +302,23 @@ def test_compiled_coplanar_groups_equal_the_numpy_grouping():
     assert merged > 100
 
 
+def test_finger_zones_by_gathering_equal_the_facet_scan(beer_can_r5, monkeypatch):
+    # small hulls gather each zone's rows through the vertices' facet lists, large ones scan
+    # every facet in room order: the same zones, row for row
+    import icr_opt.regions as R
+
+    _, p = beer_can_r5
+    out = {}
+    for limit in (0, 10**9):
+        monkeypatch.setattr(R, "GATHER_FACETS", limit)
+        p.drop_room_order()
+        assert len(p.room_order()) == (4 if limit == 0 else 6)
+        out[limit] = [p.finger_zones(p.zones.of_finger(f), with_facets=True) for f in range(4)]
+    p.drop_room_order()
+    for scan, gather in zip(out[0], out[10**9], strict=True):
+        assert all(np.array_equal(a, b) for a, b in zip(scan, gather, strict=True))
+
+
 def test_hull_vertex_degrees_count_the_facets_of_every_vertex():
     # the degrees come from the compiled vertex pass when no facet merges, and from the merged
     # incidence otherwise; both must equal the facet count of every vertex's incidence row
