@@ -293,27 +293,34 @@ def euclidean_patches(indptr, indices, V, seeds, r):  # type: ignore[no-untyped-
 
 @njit(cache=True, nogil=True)
 def normalize_and_hash(eq, merge_tol, mix):  # type: ignore[no-untyped-def]
-    """Scale every facet equation ``eq : (nf, 7)`` in place to a unit normal, and hash each row
-    rounded to ``merge_tol`` (the key of :func:`icr_opt.hull._coplanar_groups`) to one int64.
+    """Scale every facet equation ``eq : (nf, 7)`` in place to a unit normal, copy it out as the
+    H-representation ``A @ w <= b``, and hash each row's key (the row rounded to ``merge_tol``,
+    as :func:`icr_opt.hull._coplanar_groups` rounds it) to one int64.
 
     The arithmetic is numpy's (``eq / norm`` with the norm summed in row order, ``rint(x /
-    merge_tol)``), so the scaled equations are the same floats. Returns the hashes and whether
-    two of them are equal (only then can two rows share a key).
+    merge_tol)``), so the scaled equations are the same floats. The hash covers the key's first
+    three normal components and its offset only: equal keys still hash alike, and
+    :func:`coplanar_groups` compares whole keys within a hash. Returns the hashes, whether two
+    of them are equal (only then can two rows share a key), ``A`` and ``b``.
     """
     nf = eq.shape[0]
     h = np.empty(nf, dtype=np.int64)
+    A = np.empty((nf, 6), dtype=np.float64)
+    b = np.empty(nf, dtype=np.float64)
     for j in range(nf):
         s = 0.0
         for k in range(6):
             s += eq[j, k] * eq[j, k]
         nrm = np.sqrt(s)
+        if nrm != 1.0:  # qhull's normal is exactly unit for about 2 in 3 facets: x / 1 = x
+            for k in range(7):
+                eq[j, k] = eq[j, k] / nrm
+        for k in range(6):
+            A[j, k] = eq[j, k]
+        b[j] = -eq[j, 6]
         acc = np.int64(0)
-        for k in range(7):
-            x = eq[j, k]
-            if nrm != 1.0:  # qhull's normal is exactly unit for about 2 in 3 facets: x / 1 = x
-                x = x / nrm
-                eq[j, k] = x
-            acc += np.int64(np.rint(x / merge_tol)) * mix[k]
+        for k in (0, 1, 2, 6):
+            acc += np.int64(np.rint(eq[j, k] / merge_tol)) * mix[k]
         h[j] = acc
     # duplicates among the hashes, by open addressing (no sort)
     size = 1
@@ -325,10 +332,10 @@ def normalize_and_hash(eq, merge_tol, mix):  # type: ignore[no-untyped-def]
         slot = (h[j] ^ (h[j] >> 29)) & mask
         while table[slot] >= 0:
             if h[table[slot]] == h[j]:
-                return h, True
+                return h, True, A, b
             slot = (slot + 1) & mask
         table[slot] = j
-    return h, False
+    return h, False, A, b
 
 
 @njit(cache=True, nogil=True)
@@ -388,12 +395,12 @@ def hull_vertices(simp, m):  # type: ignore[no-untyped-def]
             loc[i] = nv
             verts[nv] = i
             nv += 1
-    local = np.empty(nf * d, dtype=np.int64)
+    local = np.empty(nf * d, dtype=np.int32)  # scipy's own index type: no conversion there
     deg = np.zeros(nv, dtype=np.int64)
     for j in range(nf):
         for k in range(d):
             i = loc[simp[j, k]]
-            local[j * d + k] = i
+            local[j * d + k] = np.int32(i)
             deg[i] += 1
     return verts[:nv], local, deg
 

@@ -207,10 +207,10 @@ def compute_wrench_space(
     from ._kernels import coplanar_groups, hull_vertices, normalize_and_hash
 
     eq = np.ascontiguousarray(hull.equations, dtype=np.float64)
-    simp = np.ascontiguousarray(hull.simplices, dtype=np.int64)
+    simp = np.ascontiguousarray(hull.simplices)  # int32 from scipy, read as it is
     nf, d = simp.shape
     # unit normals in place; a merge is possible only when two rounded rows hash alike
-    h, clash = normalize_and_hash(eq, float(merge_tol) if merge_tol > 0 else 1.0, _MIX)
+    h, clash, A1, b1 = normalize_and_hash(eq, float(merge_tol) if merge_tol > 0 else 1.0, _MIX)
     verts, local, deg = hull_vertices(simp, m)
     nv = len(verts)
     if merge_tol > 0 and clash and nf:
@@ -221,9 +221,10 @@ def compute_wrench_space(
     degrees = None
     if n_groups == nf:  # nothing to merge (the usual case): facet j is simplex j
         degrees = deg
-        A, b = np.ascontiguousarray(eq[:, :6]), -eq[:, 6]
+        A, b = A1, b1
         fv = sp.csr_matrix(
-            (np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d)), shape=(nf, nv)
+            (np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d, dtype=np.int32)),
+            shape=(nf, nv),
         )
     else:  # each merged facet keeps the equation of its first simplex
         first = np.full(n_groups, nf, dtype=np.int64)

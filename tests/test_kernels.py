@@ -294,7 +294,8 @@ def test_compiled_coplanar_groups_equal_the_numpy_grouping():
     merged = 0
     for eq in cases:
         eq = eq.copy()
-        h, _ = normalize_and_hash(eq, 1e-9, _MIX)
+        h, _, A, b = normalize_and_hash(eq, 1e-9, _MIX)
+        assert np.array_equal(A, eq[:, :6]) and np.array_equal(b, -eq[:, 6])
         inverse, n = coplanar_groups(eq, 1e-9, h)
         want = _coplanar_groups(eq, 1e-9)
         assert np.array_equal(inverse, want) and n == want.max() + 1
