@@ -450,6 +450,23 @@ def vertex_rows(rptr, ridx, deg):  # type: ignore[no-untyped-def]
     return vptr, vrows
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _zone_tables(n, with_facets):  # type: ignore[no-untyped-def]
+    """Empty zone tables of ``n`` rows: normals, offsets and (``with_facets``) facet numbers."""
+    Zf = np.empty(n if with_facets else 0, dtype=np.int64)
+    return np.empty((n, 6), dtype=np.float64), np.empty(n, dtype=np.float64), Zf
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _put_row(ZA, Zr, Zf, p, RA, Rr, by_room, t, with_facets):  # type: ignore[no-untyped-def]
+    """Row ``p`` of a finger's zone tables: the ``t``-th facet by room (:func:`room_order`)."""
+    for k in range(6):
+        ZA[p, k] = RA[t, k]
+    Zr[p] = Rr[t]
+    if with_facets:
+        Zf[p] = by_room[t]
+
+
 @njit(cache=True, nogil=True)
 def finger_zones(rptr, ridx, by_room, zone_local, deg, RA, Rr, with_facets):  # type: ignore[no-untyped-def]
     """A finger's zones stored contiguously, each zone's facets tightest first (module docstring).
@@ -465,20 +482,13 @@ def finger_zones(rptr, ridx, by_room, zone_local, deg, RA, Rr, with_facets):  # 
     for u in range(nz):
         zptr[u + 1] = zptr[u] + deg[u]
     pos = zptr[:nz].copy()
-    ZA = np.empty((zptr[nz], 6), dtype=np.float64)
-    Zr = np.empty(zptr[nz], dtype=np.float64)
-    Zf = np.empty(zptr[nz] if with_facets else 0, dtype=np.int64)
+    ZA, Zr, Zf = _zone_tables(zptr[nz], with_facets)
     for t in range(len(by_room)):
         for q in range(rptr[t], rptr[t + 1]):
             u = zone_local[ridx[q]]
             if u >= 0:
-                p = pos[u]
-                for k in range(6):
-                    ZA[p, k] = RA[t, k]
-                Zr[p] = Rr[t]
-                if with_facets:
-                    Zf[p] = by_room[t]
-                pos[u] = p + 1
+                _put_row(ZA, Zr, Zf, pos[u], RA, Rr, by_room, t, with_facets)
+                pos[u] += 1
     return zptr, ZA, Zr, Zf
 
 
@@ -492,19 +502,12 @@ def finger_zones_gather(vptr, vrows, by_room, zsel, RA, Rr, with_facets):  # typ
     for u in range(nz):
         v = zsel[u]
         zptr[u + 1] = zptr[u] + vptr[v + 1] - vptr[v]
-    ZA = np.empty((zptr[nz], 6), dtype=np.float64)
-    Zr = np.empty(zptr[nz], dtype=np.float64)
-    Zf = np.empty(zptr[nz] if with_facets else 0, dtype=np.int64)
+    ZA, Zr, Zf = _zone_tables(zptr[nz], with_facets)
     for u in range(nz):
         v = zsel[u]
         p = zptr[u]
         for q in range(vptr[v], vptr[v + 1]):
-            t = vrows[q]
-            for k in range(6):
-                ZA[p, k] = RA[t, k]
-            Zr[p] = Rr[t]
-            if with_facets:
-                Zf[p] = by_room[t]
+            _put_row(ZA, Zr, Zf, p, RA, Rr, by_room, vrows[q], with_facets)
             p += 1
     return zptr, ZA, Zr, Zf
 
