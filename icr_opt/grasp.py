@@ -123,6 +123,13 @@ def grasp_spaces(
     )
     metric = patch_metric or conv.patch_metric
     W = surface_wrenches(surface, model)
+    # without the centre wrench, L >= 4 edge wrenches of a point lie on one circle of a 2-D
+    # plane, and the hull's facets through it are not simplicial: the small hull would refuse
+    small = (model.center_wrench or model.cone_edges == 3) and model.soft_mu is None
+
+    def hull(WI: tuple[np.ndarray, ...]) -> WrenchSpace:
+        return compute_wrench_space(*WI, qhull_options=conv.qhull, small_hull=small)
+
     pt = compute_patches(
         surface.graph, surface.vertices, I, r, metric, surface.valid, symmetric=True
     )
@@ -146,15 +153,15 @@ def grasp_spaces(
         if est.facets <= OVERLAP_MAX_FACETS and _overlap_hulls(WI[0], require_force_closure):
             from ._threads import submit  # GWS_I beside the patch hull, on another CPU
 
-            pending = submit(lambda a: compute_wrench_space(*a, qhull_options=conv.qhull), WI)
+            pending = submit(hull, WI)
     if pending is None:
-        gws_I = compute_wrench_space(*WI, qhull_options=conv.qhull)
+        gws_I = hull(WI)
         gws = gws_I if same else None
     else:  # the patch hull here: its memory stays with this thread's allocator for what follows
         from ._threads import bound_to
 
         with bound_to(0):
-            gws = compute_wrench_space(*wrench_matrix(W, grasp), qhull_options=conv.qhull)
+            gws = hull(wrench_matrix(W, grasp))
         gws_I = pending.result()
     if require_force_closure and not gws_I.force_closure:
         why = (
@@ -164,6 +171,6 @@ def grasp_spaces(
         )
         raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
     if gws is None:
-        gws = compute_wrench_space(*wrench_matrix(W, grasp), qhull_options=conv.qhull)
+        gws = hull(wrench_matrix(W, grasp))
     timings = {"prepare_s": t1 - t0, "hull_s": time.perf_counter() - t1}
     return GraspSpaces(I, model, r, metric, W, pt, grasp, gws_I, gws, timings)

@@ -27,6 +27,19 @@ QHULL_OPTIONS = "Qx"
 #: ``Qx`` (pre-merges), then ``Qx Q12``, which allows the wide merge of QH6271 ("wide merge due
 #: to dupridge", seen on nearly coplanar patch wrenches), as qhull suggests.
 RETRY_OPTIONS = ("Qx", "Qx Q12")
+#: Wrench sets of at most this many wrenches are hulled by the compiled Quickhull of
+#: :mod:`icr_opt._smallhull` when it can certify its answer, qhull otherwise (and always for
+#: other ``qhull_options`` than these). Its hull is qhull's (the same simplices; equations
+#: within 1e-13), about 2 x faster on point-contact grasps (28 wrenches: 0.5-0.6 ms against
+#: qhull's 1.3-1.4 ms). A refusal costs about a third of qhull's time. Larger patch grasps gain
+#: less (0.5-0.85 x qhull where accepted) and are refused more often (points within 1e-10 of a
+#: facet, flat patches), each refusal then costing 0.3-0.7 x qhull, so they go to qhull.
+SMALL_HULL_WRENCHES = 64
+SMALL_HULL_OPTIONS = ("Q0", "Qx")
+#: The certificate's margin, relative to the largest coordinate: every point that is not a
+#: vertex of a facet must lie this far below it (the reference models' closest come within
+#: 6e-10; qhull's roundoff is about 1e-15).
+SMALL_HULL_EPS = 1e-10
 #: Odd multipliers of the row hash in :func:`icr_opt._kernels.normalize_and_hash`.
 _MIX = np.random.default_rng(0x1C4).integers(1, 2**62, size=7, dtype=np.int64) | 1
 
@@ -169,6 +182,24 @@ def _coplanar_groups(eq: np.ndarray, merge_tol: float) -> np.ndarray:
     return rank[inverse.ravel()]
 
 
+def _certified_hull(W: np.ndarray, qhull_options: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(simplices, equations)`` of ``W``'s hull from :func:`icr_opt._smallhull.small_hull`,
+    or None where qhull must run (too many wrenches, other options, a refused certificate)."""
+    if len(W) > SMALL_HULL_WRENCHES or qhull_options not in SMALL_HULL_OPTIONS:
+        return None
+    from ._smallhull import FULL, OK, small_hull
+    from .guard import estimate_hull
+
+    X = np.ascontiguousarray(W, dtype=np.float64)
+    cap = 4 * estimate_hull(len(X)).facets + 64  # facets made: about 2.5 x those kept
+    for _ in range(3):
+        status, simp, eq = small_hull(X, SMALL_HULL_EPS, cap)
+        if status != FULL:
+            break
+        cap *= 4
+    return (simp, eq) if status == OK else None
+
+
 def compute_wrench_space(
     W: np.ndarray,
     point_of: np.ndarray | None = None,
@@ -176,8 +207,13 @@ def compute_wrench_space(
     *,
     qhull_options: str = QHULL_OPTIONS,
     merge_tol: float = tol.facet_merge,
+    small_hull: bool = True,
 ) -> WrenchSpace:
-    """Convex hull of ``W : (m, 6)`` with qhull, as an H-representation with merged facets."""
+    """Convex hull of ``W : (m, 6)`` with qhull, as an H-representation with merged facets.
+
+    With ``small_hull`` a set of at most :data:`SMALL_HULL_WRENCHES` wrenches is hulled by the
+    certified compiled Quickhull first (the same facets, or a refusal and then qhull); pass
+    False where the set is known to have non-simplicial facets (each refusal costs time)."""
     W = np.asarray(W, dtype=float).reshape(-1, 6)
     m = len(W)
     point_of = np.zeros(m, np.int64) if point_of is None else np.asarray(point_of, np.int64)
@@ -192,22 +228,26 @@ def compute_wrench_space(
 
     if m < 7 or affine_rank(W) < 6:
         return flat()
-    hull = None
-    for options in dict.fromkeys((qhull_options, *RETRY_OPTIONS)):
-        try:
-            hull = ConvexHull(W, qhull_options=options)
-            break
-        except QhullError:
-            # a precision error without pre-merging, or a "dupridge" topology error on a
-            # full-rank set: retry with merging, then with qhull's advice (Q12); if that fails
-            # too, qhull's own precision test calls the set flat
-            continue
-    if hull is None:
-        return flat()
+    simplicial = _certified_hull(W, qhull_options) if small_hull else None
+    if simplicial is not None:
+        simp, eq = simplicial
+    else:
+        hull = None
+        for options in dict.fromkeys((qhull_options, *RETRY_OPTIONS)):
+            try:
+                hull = ConvexHull(W, qhull_options=options)
+                break
+            except QhullError:
+                # a precision error without pre-merging, or a "dupridge" topology error on a
+                # full-rank set: retry with merging, then with qhull's advice (Q12); if that
+                # fails too, qhull's own precision test calls the set flat
+                continue
+        if hull is None:
+            return flat()
+        eq = np.ascontiguousarray(hull.equations, dtype=np.float64)
+        simp = np.ascontiguousarray(hull.simplices)  # int32 from scipy, read as it is
     from ._kernels import coplanar_groups, hull_vertices, normalize_and_hash
 
-    eq = np.ascontiguousarray(hull.equations, dtype=np.float64)
-    simp = np.ascontiguousarray(hull.simplices)  # int32 from scipy, read as it is
     nf, d = simp.shape
     # unit normals in place; a merge is possible only when two rounded rows hash alike
     h, clash, A1, b1 = normalize_and_hash(eq, float(merge_tol) if merge_tol > 0 else 1.0, _MIX)
