@@ -300,4 +300,6 @@ def compute_patches(
     indptr, indices = patch_lists(graph, vertices, seeds, r, metric, valid, chunk, symmetric)
     data = np.ones(len(indices), dtype=bool)
     S = graph.shape[0]
-    return Patches(seeds, sp.csr_matrix((data, indices, indptr), shape=(len(seeds), S)))
+    from ._sparse import csr
+
+    return Patches(seeds, csr(data, indices, indptr, (len(seeds), S)))

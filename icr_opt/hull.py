@@ -13,6 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import ConvexHull, QhullError
 
+from ._sparse import csr
 from .tolerances import tol
 
 __all__ = ["WrenchSpace", "compute_wrench_space", "affine_rank", "linear_rank"]
@@ -262,10 +263,10 @@ def compute_wrench_space(
     if n_groups == nf:  # nothing to merge (the usual case): facet j is simplex j
         degrees = deg
         A, b = A1, b1
-        fv = sp.csr_matrix(
-            (np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d, dtype=np.int32)),
-            shape=(nf, nv),
-        )
+        fv = csr(
+            np.ones(nf * d, dtype=bool), local, np.arange(0, nf * d + 1, d, dtype=np.int32),
+            (nf, nv),
+        )  # fmt: skip
     else:  # each merged facet keeps the equation of its first simplex
         first = np.full(n_groups, nf, dtype=np.int64)
         np.minimum.at(first, inverse, np.arange(nf))

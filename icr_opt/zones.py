@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from ._sparse import csr
 from .hull import WrenchSpace
 from .task import Task
 
@@ -96,7 +97,8 @@ def compute_search_zones(gws: WrenchSpace, task: Task, patches: list[np.ndarray]
     indptr = np.zeros(len(patches) + 1, dtype=np.int64)
     indptr[1:] = np.cumsum([len(c) for c in cols])
     indices = np.concatenate(cols) if cols else np.zeros(0, np.int64)
-    fingers = sp.csr_matrix(
-        (np.ones(len(indices), bool), indices, indptr), shape=(len(patches), len(gws.vertices))
-    )
+    fingers = csr(
+        np.ones(len(indices), bool), indices.astype(np.int64, copy=False), indptr,
+        (len(patches), len(gws.vertices)),
+    )  # fmt: skip
     return SearchZones(gws.A, rho, pts, gws.edge_of[gws.vertices], fingers, gws)

@@ -230,3 +230,26 @@ def test_pipeline_uses_the_small_hull_where_it_can(monkeypatch) -> None:
     calls.clear()
     compute_regions(reference_surface("beer_can", "paper"), v["centers"], **kw)
     assert calls == []
+
+
+def test_unchecked_csr_is_scipys_matrix() -> None:
+    """:func:`icr_opt._sparse.csr` gives the matrix scipy's checked constructor gives."""
+    import scipy.sparse as sp
+
+    from icr_opt._sparse import csr
+
+    rng = np.random.default_rng(2)
+    for dtype in (np.int32, np.int64):
+        indptr = np.concatenate([[0], np.cumsum(rng.integers(0, 4, 6))]).astype(dtype)
+        indices = rng.integers(0, 9, indptr[-1]).astype(dtype)
+        data = np.ones(len(indices), bool)
+        ours, theirs = (
+            csr(data, indices, indptr, (6, 9)),
+            sp.csr_matrix((data, indices, indptr), shape=(6, 9)),
+        )
+        ours.check_format(full_check=True)
+        assert type(ours) is type(theirs) and ours.shape == theirs.shape
+        assert np.array_equal(ours.toarray(), theirs.toarray())
+        assert np.array_equal(ours.T.tocsr().toarray(), theirs.T.tocsr().toarray())
+    mixed = csr(np.ones(2, bool), np.array([0, 1]), np.array([0, 1, 2], np.int32), (2, 2))
+    assert np.array_equal(mixed.toarray(), np.eye(2, dtype=bool))  # scipy's path
