@@ -380,8 +380,7 @@ def small_hull(X, eps_rel, cap):  # type: ignore[no-untyped-def]
         if alive[j]:
             out += 1
     simp = np.empty((out, d), dtype=np.int32)
-    eq = np.empty((out, d + 1))
-    onf = np.zeros(m, dtype=np.bool_)
+    An = np.empty((out, d))
     n = 0
     for j in range(nf):
         if not alive[j]:
@@ -396,19 +395,21 @@ def small_hull(X, eps_rel, cap):  # type: ignore[no-untyped-def]
                     back = True
             if not back:
                 return DEGENERATE, empty_s, empty_e
+            simp[n, k] = np.int32(V[j, k])
+            An[n, k] = A[j, k]
+        n += 1
+    Dx = np.dot(An, np.ascontiguousarray(X.T))  # every facet's normal . every point
+    eq = np.empty((out, d + 1))
+    for n in range(out):
         bb = 0.0  # the offset through the vertices' centroid (the normal is the pencil's)
         for k in range(d):
-            bb += _dist(X, V[j, k], A, b, j, d) + b[j]
-        b[j] = bb / d
-        for k in range(d):
-            onf[V[j, k]] = True
+            bb += Dx[n, simp[n, k]]
+            Dx[n, simp[n, k]] = -np.inf
+        bb /= d
         for i in range(m):
-            if not onf[i] and _dist(X, i, A, b, j, d) >= -eps:
+            if Dx[n, i] - bb >= -eps:
                 return DEGENERATE, empty_s, empty_e
         for k in range(d):
-            onf[V[j, k]] = False
-            simp[n, k] = np.int32(V[j, k])
-            eq[n, k] = A[j, k]
-        eq[n, d] = -b[j]
-        n += 1
+            eq[n, k] = An[n, k]
+        eq[n, d] = -bb
     return OK, simp, eq
