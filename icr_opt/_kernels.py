@@ -406,6 +406,71 @@ def hull_vertices(simp, m):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
+def merged_incidence(local, inverse, n_groups, nv, d):  # type: ignore[no-untyped-def]
+    """The facet -> vertex and vertex -> facet incidences of a hull whose ``nf`` simplices
+    (``local``: their vertices, flattened, ``d`` each) merge into ``n_groups`` facets
+    (``inverse``: every simplex's facet).
+
+    Returns ``first`` (every facet's first simplex), the facet -> vertex CSR ``(fptr, fidx)``
+    (each facet's distinct vertices, ascending), the vertex -> facet CSR ``(vptr, vidx)``
+    (facets ascending) and every vertex's facet count: what scipy's COO -> CSR conversion,
+    duplicate sum and transpose give, without them (0.3-0.5 ms on a 1,000-simplex hull).
+    """
+    nf = len(inverse)
+    first = np.full(n_groups, nf, dtype=np.int64)
+    cnt = np.zeros(n_groups + 1, dtype=np.int64)
+    for j in range(nf):
+        g = inverse[j]
+        if j < first[g]:
+            first[g] = j
+        cnt[g + 1] += 1
+    for g in range(n_groups):
+        cnt[g + 1] += cnt[g]
+    order = np.empty(nf, dtype=np.int64)  # the simplices by facet (a counting sort)
+    pos = cnt[:-1].copy()
+    for j in range(nf):
+        g = inverse[j]
+        order[pos[g]] = j
+        pos[g] += 1
+    mark = np.full(nv, -1, dtype=np.int64)
+    fptr = np.zeros(n_groups + 1, dtype=np.int32)
+    fidx = np.empty(nf * d, dtype=np.int32)
+    n = 0
+    for g in range(n_groups):
+        start = n
+        for t in range(cnt[g], cnt[g + 1]):
+            j = order[t]
+            for k in range(d):
+                v = local[j * d + k]
+                if mark[v] != g:
+                    mark[v] = g
+                    fidx[n] = v
+                    n += 1
+        for a in range(start + 1, n):  # ascending (insertion sort: a facet has few vertices)
+            x = fidx[a]
+            b = a
+            while b > start and fidx[b - 1] > x:
+                fidx[b] = fidx[b - 1]
+                b -= 1
+            fidx[b] = x
+        fptr[g + 1] = n
+    deg = np.zeros(nv, dtype=np.int64)
+    for t in range(n):
+        deg[fidx[t]] += 1
+    vptr = np.zeros(nv + 1, dtype=np.int32)
+    for v in range(nv):
+        vptr[v + 1] = vptr[v] + deg[v]
+    fill = vptr[:-1].copy()
+    vidx = np.empty(n, dtype=np.int32)
+    for g in range(n_groups):  # facets in order: every vertex's list comes out ascending
+        for t in range(fptr[g], fptr[g + 1]):
+            v = fidx[t]
+            vidx[fill[v]] = g
+            fill[v] += 1
+    return first, fptr, fidx[:n].copy(), vptr, vidx, deg
+
+
+@njit(cache=True, nogil=True)
 def room_order(by_room, fptr, fidx, A, rho):  # type: ignore[no-untyped-def]
     """The facets in the order ``by_room``, as contiguous copies: their vertex lists (CSR
     ``rptr, ridx``), normals and shifted offsets. Built once per growth and shared by the

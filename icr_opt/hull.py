@@ -247,7 +247,7 @@ def compute_wrench_space(
             return flat()
         eq = np.ascontiguousarray(hull.equations, dtype=np.float64)
         simp = np.ascontiguousarray(hull.simplices)  # int32 from scipy, read as it is
-    from ._kernels import coplanar_groups, hull_vertices, normalize_and_hash
+    from ._kernels import coplanar_groups, hull_vertices, merged_incidence, normalize_and_hash
 
     nf, d = simp.shape
     # unit normals in place; a merge is possible only when two rounded rows hash alike
@@ -268,14 +268,9 @@ def compute_wrench_space(
             (nf, nv),
         )  # fmt: skip
     else:  # each merged facet keeps the equation of its first simplex
-        first = np.full(n_groups, nf, dtype=np.int64)
-        np.minimum.at(first, inverse, np.arange(nf))
+        first, fptr, fidx, vptr, vidx, degrees = merged_incidence(local, inverse, n_groups, nv, d)
         A, b = np.ascontiguousarray(eq[first, :6]), -eq[first, 6]
-        inc = sp.csr_matrix(
-            (np.ones(nf * d, dtype=bool), (local, np.repeat(inverse, d))), shape=(nv, n_groups)
-        )
-        inc.sum_duplicates()
-        inc.data[:] = True
-        inc.sort_indices()
-        fv = inc.T.tocsr()
+        ones = np.ones(len(fidx), dtype=bool)
+        fv = csr(ones, fidx, fptr, (n_groups, nv))
+        inc = csr(ones.copy(), vidx, vptr, (nv, n_groups))
     return WrenchSpace(W, point_of, edge_of, A, b, verts, fv, int(nf), rank, inc, degrees)

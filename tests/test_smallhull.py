@@ -253,3 +253,44 @@ def test_unchecked_csr_is_scipys_matrix() -> None:
         assert np.array_equal(ours.T.tocsr().toarray(), theirs.T.tocsr().toarray())
     mixed = csr(np.ones(2, bool), np.array([0, 1]), np.array([0, 1, 2], np.int32), (2, 2))
     assert np.array_equal(mixed.toarray(), np.eye(2, dtype=bool))  # scipy's path
+
+
+@pytest.mark.parametrize("kind", ["cube", "cup"])
+def test_merged_incidence_is_scipys(kind: str) -> None:
+    """The compiled incidences of a hull with merged facets equal scipy's COO -> CSR build
+    (the 6-cube: 64 points, every facet 32 of them; the built-in cup's point contacts, L = 8,
+    whose cone edges make non-simplicial facets)."""
+    import scipy.sparse as sp
+
+    from icr_opt._kernels import coplanar_groups, hull_vertices, normalize_and_hash
+
+    if kind == "cube":
+        W = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6)).reshape(6, -1).T.copy()
+    else:
+        from icr_opt.datasets import load_surface
+        from icr_opt.objects import prototype_grasp
+
+        s = load_surface("builtin:cup")
+        W = wrench_matrix(surface_wrenches(s, ContactModel(1.0, 8)), prototype_grasp("cup"))[0]
+    ws = compute_wrench_space(W, qhull_options="Qx", small_hull=False)
+    h = ConvexHull(W, qhull_options="Qx")
+    eq, simp = np.ascontiguousarray(h.equations), np.ascontiguousarray(h.simplices)
+    hh, clash, _, _ = normalize_and_hash(eq, 1e-9, hull_mod._MIX)
+    verts, local, _ = hull_vertices(simp, len(W))
+    inverse, ng = coplanar_groups(eq, 1e-9, hh)
+    assert clash and ng < len(simp)  # merged
+    nf, d = simp.shape
+    inc = sp.csr_matrix(
+        (np.ones(nf * d, bool), (local, np.repeat(inverse, d))), shape=(len(verts), ng)
+    )
+    inc.sum_duplicates()
+    inc.sort_indices()
+    fv = inc.T.tocsr()
+    for ours, theirs in ((ws.facet_vertices, fv), (ws.incidence, inc)):
+        assert ours.shape == theirs.shape
+        assert np.array_equal(ours.indptr, theirs.indptr)
+        assert np.array_equal(ours.indices, theirs.indices)
+    assert np.array_equal(ws.vertex_degrees(), np.bincount(fv.indices, minlength=len(verts)))
+    first = np.full(ng, nf)
+    np.minimum.at(first, inverse, np.arange(nf))
+    np.testing.assert_array_equal(ws.A, eq[first, :6])
