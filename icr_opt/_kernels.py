@@ -210,7 +210,7 @@ def test_candidates(  # type: ignore[no-untyped-def]
                 if hope:
                     filled, n_new = _lp_zone(
                         W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, pend,
-                        n_pend, counts,
+                        n_pend, counts, cen,
                     )  # fmt: skip
                     if n_new > n_pend:  # a solver must settle a pair: undecided
                         n_pend = n_new
@@ -578,7 +578,7 @@ def finger_zones_gather(vptr, vrows, by_room, zsel, RA, Rr, with_facets):  # typ
 
 
 @njit(cache=True, nogil=True)
-def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band):  # type: ignore[no-untyped-def]
+def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam_out):  # type: ignore[no-untyped-def]
     """Proposition 1 for point ``s`` and finger zone ``u``, as far as it goes without a solver.
 
     Returns ``(answer, C, rho)``. ``answer`` is ``MISSES`` when the necessary test fails (some
@@ -587,7 +587,8 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band):  # type: ignore[no-u
     wrenches meets every facet), and ``NEEDS_LP`` otherwise: then the LP over ``(C, rho)``
     decides, with ``C[t, l] = a_t . w_l`` for the facets that some wrench violates (``< rho_t``;
     the others hold for every convex combination), in ascending facet order (``Zf``: the facet
-    of every row of ``ZA``).
+    of every row of ``ZA``). On ``FILLS`` and ``LP_FILLS`` the convex combination that meets
+    the zone goes to ``lam_out[:K]`` (weights summing to 1).
     """
     K = W.shape[1]
     a0 = zptr[u]
@@ -628,6 +629,7 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band):  # type: ignore[no-u
             ok = False
             break
     if ok:
+        lam_out[:K] = 1.0 / K
         return FILLS, C, rho
     for l1 in range(K):
         for l2 in range(l1 + 1, K):
@@ -637,9 +639,12 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band):  # type: ignore[no-u
                     ok = False
                     break
             if ok:
+                lam_out[:K] = 0.0
+                lam_out[l1] = 0.5
+                lam_out[l2] = 0.5
                 return FILLS, C, rho
     if band >= 0.0:
-        lo, hi = game_bounds(C, rho, 50 * (m + K), 0.0, -band)
+        lo, hi = game_bounds(C, rho, 50 * (m + K), 0.0, -band, lam_out[:K])
         if lo >= 0.0:
             return LP_FILLS, C, rho
         if hi < -band:
@@ -754,21 +759,54 @@ def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untype
 DONE, PENDING, LEVEL = 0, 1, 2
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _combination_fills(W, ZA, Zr, zptr, s, u, cen, K):  # type: ignore[no-untyped-def]
+    """Whether the combination ``cen[u, 8 : 8 + K]`` of point ``s``'s wrenches meets every
+    facet of zone ``u`` (rows tightest first, so a miss usually shows at once)."""
+    w = np.zeros(6, dtype=np.float64)
+    for l in range(K):
+        x = cen[u, 8 + l]
+        if x != 0.0:
+            for k in range(6):
+                w[k] += x * W[s, l, k]
+    for t in range(zptr[u], zptr[u + 1]):
+        v = ZA[t, 0] * w[0] + ZA[t, 1] * w[1] + ZA[t, 2] * w[2]
+        v = v + ZA[t, 3] * w[3] + ZA[t, 4] * w[4] + ZA[t, 5] * w[5]
+        if v < Zr[t]:
+            return False
+    return True
+
+
 @njit(cache=True, nogil=True)
 def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, pend, n_pend,
-             counts):  # fmt: skip
+             counts, cen):  # fmt: skip
     """The LP stage of candidate ``c`` for zone ``u``, which no point of its patch fills by
     Corollary 1 (``exact``): some point's cone must meet the zone (Proposition 1), points in
     patch order, as :meth:`icr_opt.regions._FingerGrower._zone_fills` does. A pair decided here
     (necessary test, witness or certificate: :func:`inclusion_rows`) is cached as ``LP_FILLS``
     / ``LP_MISSES``; the first pair only a solver can settle goes to ``pend`` and leaves the
-    zone undecided. Returns ``(filled, n_pend)``."""
+    zone undecided. Returns ``(filled, n_pend)``.
+
+    Before all that, the convex combination that last met the zone (``cen[u, 8 : 8 + K]``, set
+    when ``cen[u, 8 + K] > 0``) is tried on the point's own wrenches: a neighbour's weights
+    usually serve, and meeting every facet proves the pair as the witnesses do, for one pass
+    over the zone's rows instead of its LP."""
+    K = W.shape[1]
+    lam = np.empty(K + 1, dtype=np.float64)
     for t in range(pptr[c], pptr[c + 1]):
         s = pidx[t]
         r = row_of[s]
         if code[r, u] != NEEDS_LP:
             continue
-        answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band)
+        if cen[u, 8 + K] > 0.0 and _combination_fills(W, ZA, Zr, zptr, s, u, cen, K):
+            counts[4] += 1
+            code[r, u] = LP_FILLS
+            return True, n_pend
+        answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam)
+        if answer == FILLS or answer == LP_FILLS:
+            for l in range(K):
+                cen[u, 8 + l] = lam[l]
+            cen[u, 8 + K] = 1.0
         if answer == NEEDS_LP:
             pend[n_pend, 0] = s
             pend[n_pend, 1] = u
@@ -1002,7 +1040,7 @@ def _game_tableau(C, rho, idx, q, max_pivots, lam, y):  # type: ignore[no-untype
 
 
 @njit(cache=True, nogil=True)
-def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf):  # type: ignore[no-untyped-def]
+def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf, lam_best=None):  # type: ignore[no-untyped-def]
     """Certified bounds ``lo <= v <= hi`` on ``v = max_{lambda in simplex} min_t (C lambda - rho)_t``,
     the value of Proposition 1's LP as a matrix game (``v >= 0``: the zone is met).
 
@@ -1016,10 +1054,13 @@ def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf):  # type: i
     simplex can only loosen them, never make them wrong. Returns ``(lo, hi)``; ``(-inf, inf)``
     when the pivot budget runs out. With ``stop_lo`` / ``stop_hi`` it returns as soon as ``lo
     >= stop_lo`` or ``hi < stop_hi`` (both bounds only tighten from round to round, so that
-    decision is final).
+    decision is final). ``lam_best`` (optional, ``K`` entries) gets the convex combination that
+    meets ``lo``.
     """
     m, K = C.shape
     if m == 0:
+        if lam_best is not None:
+            lam_best[:] = 1.0 / K
         return 0.0, np.inf
     inset = np.zeros(m, dtype=np.bool_)
     idx = np.empty(m, dtype=np.int64)
@@ -1073,7 +1114,11 @@ def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf):  # type: i
                 acc += C[t, l] * lam[l]
             val[t] = acc / tot - rho[t]
             low = min(low, val[t])
-        lo = max(lo, low)
+        if low > lo:
+            lo = low
+            if lam_best is not None:
+                for l in range(K):
+                    lam_best[l] = lam[l] / tot
         if lo >= hi - 1e-13 * (1.0 + abs(hi)) or lo >= stop_lo or hi < stop_hi:
             return lo, hi
         # add the K + 1 rows outside the subset that lambda misses most, below hi

@@ -259,7 +259,8 @@ class _FingerGrower:
         self.stamp = 0
         self.counts = np.zeros(2, dtype=np.int64)
         # each zone's centre wrench and suffix margins (see _kernels.eval_pair): none yet
-        self.cen = np.zeros((self.nz, 8), dtype=np.float64)
+        # and the convex combination that last met each zone (the LP stage's first try)
+        self.cen = np.zeros((self.nz, 9 + self.W.shape[1]), dtype=np.float64)
         self.suf = np.empty(len(self.Zr), dtype=np.float64)
         self.stats = InclusionStats()
 
@@ -370,8 +371,9 @@ class _FingerGrower:
 
         band = float(tol.lp_certificate) if self.certify else -1.0
         answer, C, rho = inclusion_rows(
-            self.W, self.ZA, self.Zr, self.Zf, self.zptr, s, u, float(tol.zone_slack), band
-        )
+            self.W, self.ZA, self.Zr, self.Zf, self.zptr, s, u, float(tol.zone_slack), band,
+            np.empty(self.W.shape[1] + 1),
+        )  # fmt: skip
         if answer == MISSES:
             if self.inclusion == "exact":
                 self.stats.necessary += 1

@@ -230,6 +230,50 @@ def test_game_bounds_certificates_hold_by_themselves():
         assert (np.min(C - rho[:, None], axis=0)).max() <= lo + 1e-12 <= hi + 2e-12
 
 
+def test_game_bounds_best_combination_meets_lo():
+    # lam_best is the convex combination whose worst row is lo (the certificate "filled")
+    from icr_opt._kernels import game_bounds
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        K = int(rng.integers(2, 10))
+        C = rng.normal(size=(int(rng.integers(1, 40)), K))
+        rho = rng.normal(size=len(C)) * 0.3
+        lam = np.full(K, np.nan)
+        lo, hi = game_bounds(C, rho, 10_000, np.inf, -np.inf, lam)
+        assert lam.min() >= 0 and abs(lam.sum() - 1) < 1e-12
+        assert np.min(C @ lam - rho) >= lo - 1e-12
+
+
+def test_lp_stage_combinations_are_witnesses(beer_can_r5):
+    # every pair inclusion_rows proves filled hands back its combination, which meets every
+    # facet of the zone, and the stage's first try (_combination_fills) accepts it
+    from icr_opt._kernels import FILLS, LP_FILLS, _combination_fills, inclusion_rows
+
+    _, p = _beer_can(0.0, beer_can_r5)
+    seen = 0
+    for f in range(len(p.centers)):
+        g = _FingerGrower(p, f, "exact", None, {})
+        K = g.W.shape[1]
+        for s in range(0, len(p.surface.vertices), 7):
+            for u in range(g.nz):
+                lam = np.full(K + 1, np.nan)
+                answer, _, _ = inclusion_rows(g.W, g.ZA, g.Zr, g.Zf, g.zptr, s, u, 0.0, 1e-5, lam)
+                if answer not in (FILLS, LP_FILLS):
+                    continue
+                seen += answer == LP_FILLS
+                w = lam[:K] @ g.W[s]
+                rows = slice(g.zptr[u], g.zptr[u + 1])
+                assert lam[:K].min() >= 0 and abs(lam[:K].sum() - 1) < 1e-12
+                assert (g.ZA[rows] @ w - g.Zr[rows] >= -1e-12).all()
+                cen = np.zeros((g.nz, 9 + K))
+                cen[u, 8 : 8 + K] = lam[:K]
+                cen[u, 8 + K] = 1.0
+                if (g.ZA[rows] @ w - g.Zr[rows] > 1e-12).all():
+                    assert _combination_fills(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K)
+    assert seen > 10
+
+
 @pytest.mark.parametrize("r", [0.0, 5.0])
 def test_compiled_exact_growth_equals_the_level_loop(beer_can_r5, r):
     # exact: the compiled growth with its LP stage against the Python level loop with the same
