@@ -183,9 +183,10 @@ def main(argv: list[str] | None = None) -> int:
     cmd = command_line(NAME, argv)
     write_rows(a.out, NAME, rows, {"machine": machine(), "command": cmd})
     cols: list[Any] = [
-        ("model", "case"), ("r", "r"), ("facets", "GWS facets"), ("total_s", "total s", ".3f"),
-        ("floor_s", "qhull floor s", ".3f"), ("ratio", "total / floor", ".2f"),
-        ("regions_s", "Alg. 1 s", ".3f"), ("exact_over_simple", "exact / simple", ".2f"),
+        ("model", "case"), ("r", "r"), ("facets", "GWS facets"), ("total_s", "total s", ".3g"),
+        ("floor_s", "qhull floor s", ".3g"), ("ratio", "total / floor", ".2f"),
+        ("hull_s", "hull s", ".3g"), ("regions_s", "Alg. 1 s", ".3g"),
+        ("exact_s", "exact s", ".3g"), ("exact_over_simple", "exact / simple", ".2f"),
         ("icrcpp_s", "icrcpp s (issue 6)"), ("regions_match", "regions = reference"),
     ]  # fmt: skip
     if memory:
