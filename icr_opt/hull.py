@@ -3,6 +3,10 @@
 The one H-representation convention everywhere is ``(A, b)`` with unit rows and ``A @ w <= b``
 inside. A wrench set of rank < 6 (qhull's "initial simplex is flat") is an answer, not an error:
 the :class:`WrenchSpace` is then *flat*, not force closure, with inscribed radius 0.
+
+Small sets in general position (point-contact grasps: 28 wrenches) are hulled by the compiled
+Quickhull of :mod:`icr_opt._smallhull`, which proves its answer is qhull's or refuses it (then
+qhull runs): see :data:`SMALL_HULL_WRENCHES`.
 """
 
 from __future__ import annotations
