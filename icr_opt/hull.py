@@ -36,9 +36,11 @@ RETRY_OPTIONS = ("Qx", "Qx Q12")
 #: :mod:`icr_opt._smallhull` when it can certify its answer, qhull otherwise (and always for
 #: other ``qhull_options`` than these). Its hull is qhull's (the same simplices; equations
 #: within 1e-13), about 2 x faster on point-contact grasps (28 wrenches: 0.5-0.6 ms against
-#: qhull's 1.3-1.4 ms). A refusal costs about a third of qhull's time. Larger patch grasps gain
-#: less (0.5-0.85 x qhull where accepted) and are refused more often (points within 1e-10 of a
-#: facet, flat patches), each refusal then costing 0.3-0.7 x qhull, so they go to qhull.
+#: qhull's 1.3-1.4 ms). A refusal costs about a third of qhull's time. Only asked for by
+#: :func:`icr_opt.grasp.grasp_spaces` (``compute_wrench_space(..., small_hull=True)``). Larger
+#: patch grasps gain less (0.5-0.85 x qhull where accepted) and are refused more often (points
+#: within 1e-10 of a facet, flat patches), each refusal then costing 0.3-0.7 x qhull, so they
+#: go to qhull.
 SMALL_HULL_WRENCHES = 64
 SMALL_HULL_OPTIONS = ("Q0", "Qx")
 #: The certificate's margin, relative to the largest coordinate: every point that is not a
@@ -212,13 +214,15 @@ def compute_wrench_space(
     *,
     qhull_options: str = QHULL_OPTIONS,
     merge_tol: float = tol.facet_merge,
-    small_hull: bool = True,
+    small_hull: bool = False,
 ) -> WrenchSpace:
     """Convex hull of ``W : (m, 6)`` with qhull, as an H-representation with merged facets.
 
     With ``small_hull`` a set of at most :data:`SMALL_HULL_WRENCHES` wrenches is hulled by the
-    certified compiled Quickhull first (the same facets, or a refusal and then qhull); pass
-    False where the set is known to have non-simplicial facets (each refusal costs time)."""
+    certified compiled Quickhull first (the same facets, or a refusal and then qhull). It pays
+    only on sets in general position: :func:`icr_opt.grasp.grasp_spaces` asks for it when the
+    contact model gives them (a refusal costs about a third of qhull's time, and the kernel's
+    first compilation on a machine about 10 s)."""
     W = np.asarray(W, dtype=float).reshape(-1, 6)
     m = len(W)
     point_of = np.zeros(m, np.int64) if point_of is None else np.asarray(point_of, np.int64)

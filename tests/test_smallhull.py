@@ -109,11 +109,9 @@ def test_other_options_and_large_sets_go_to_qhull() -> None:
     assert hull_mod._certified_hull(big, "Q0") is None
 
 
-def _wrench_space_both_ways(monkeypatch, W: np.ndarray, options: str):
-    ours = compute_wrench_space(W, qhull_options=options)
-    with monkeypatch.context() as mp:
-        mp.setattr(hull_mod, "SMALL_HULL_WRENCHES", -1)
-        theirs = compute_wrench_space(W, qhull_options=options)
+def _wrench_space_both_ways(W: np.ndarray, options: str):
+    ours = compute_wrench_space(W, qhull_options=options, small_hull=True)
+    theirs = compute_wrench_space(W, qhull_options=options)  # qhull (the default)
     return ours, theirs
 
 
@@ -140,7 +138,7 @@ def assert_same_wrench_space(ours, theirs) -> None:
 
 @requires_reference
 @pytest.mark.parametrize("model", ["RedCup_5k", "beer_can", "sphere"])
-def test_reference_point_contact_wrench_spaces(monkeypatch, model: str) -> None:
+def test_reference_point_contact_wrench_spaces(model: str) -> None:
     """The reference prototypes' GWS (28 wrenches, 7 per contact in one plane each): the
     small hull's WrenchSpace is qhull's, facet for facet."""
     v = next(x for x in reference_vectors() if x["model"] == model and x["patch_radius"] == 0)
@@ -148,7 +146,7 @@ def test_reference_point_contact_wrench_spaces(monkeypatch, model: str) -> None:
     W = surface_wrenches(s, ContactModel(v["mu"], v["cone_edges"], True))
     Wm = wrench_matrix(W, np.asarray(v["centers"]))
     assert hull_mod._certified_hull(np.ascontiguousarray(Wm[0]), "Q0") is not None
-    assert_same_wrench_space(*_wrench_space_both_ways(monkeypatch, Wm[0], "Q0"))
+    assert_same_wrench_space(*_wrench_space_both_ways(Wm[0], "Q0"))
 
 
 def _random_centres(s, W, rng, fingers: int = 4, tries: int = 200) -> list[int]:
