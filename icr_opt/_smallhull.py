@@ -7,14 +7,19 @@ visible facets are replaced by the cone over their horizon, the outside points o
 facets are reassigned to the new facets), without qhull's precision machinery: it only accepts a
 point set whose hull is unambiguous at a margin ``eps``, and says so otherwise.
 
-:func:`small_hull` refuses (status not ``OK``) as soon as a point lies within ``eps`` of a
-hyperplane it is tested against, a facet's points are nearly affinely dependent, or the horizon
-is not a closed ridge cycle; :mod:`icr_opt.hull` then runs qhull. An accepted hull is checked in
-full before it is returned: every point that is not a vertex of a facet lies more than ``eps``
-below it, and every facet's neighbours point back at it. A closed complex of supporting
-simplicial facets is the whole boundary of the convex hull, so an accepted answer is the unique
-simplicial hull, the facets qhull finds on the same points (qhull's own roundoff is about 1e-13
-of the coordinates; ``eps`` is 1e-9 of them).
+:func:`small_hull` refuses (status not ``OK``) when a facet's points are nearly affinely
+dependent, when the new facets around a horizon do not pair up across their ridges, or when the
+finished hull fails its certificate; :mod:`icr_opt.hull` then runs qhull. Points on an
+intermediate facet's plane are allowed (a point-contact wrench set has them: each contact's
+wrenches span only 3 of the 6 dimensions); the certificate is checked in full before any answer:
+every point that is not a vertex of a facet lies more than ``eps`` below it (one matrix product
+of all normals and points), and every facet's neighbours point back at it. A closed complex of
+supporting simplicial facets is the whole boundary of the convex hull, so an accepted answer is
+the unique simplicial hull: the simplices qhull finds on the same points. Each new facet's
+normal is the positive combination of the two facets at its horizon ridge (a pencil); its offset
+passes through its vertices' centroid. On the reference grasps the equations agree with qhull's
+within 1e-13 (ill-conditioned facets), and ``eps`` is 1e-10 of the largest coordinate
+(:data:`icr_opt.hull.SMALL_HULL_EPS`).
 """
 
 from __future__ import annotations
@@ -142,7 +147,7 @@ def small_hull(X, eps_rel, cap):  # type: ignore[no-untyped-def]
     # -- the initial simplex: d + 1 points, each the furthest from the span of those before
     sim = np.empty(d + 1, dtype=np.int64)
     far, best = 0, -1.0
-    for i in range(m):  # the first: the point with the largest coordinate sum spread
+    for i in range(m):  # the first: the point with the largest coordinate sum
         s = 0.0
         for k in range(d):
             s += X[i, k]
@@ -192,9 +197,8 @@ def small_hull(X, eps_rel, cap):  # type: ignore[no-untyped-def]
     # -- facet storage
     cap = max(cap, 2 * (d + 1))
     V = np.empty((cap, d), dtype=np.int64)  # vertices
-    N = np.empty(
-        (cap, d), dtype=np.int64
-    )  # N[j, k]: the neighbour across the ridge without V[j, k]
+    # N[j, k]: the neighbour across the ridge without V[j, k]
+    N = np.empty((cap, d), dtype=np.int64)
     A = np.empty((cap, d))
     b = np.empty(cap)
     alive = np.zeros(cap, dtype=np.bool_)
