@@ -125,6 +125,33 @@ def _same_subridge(V, e, j, c, p, d):  # type: ignore[no-untyped-def]
     return True
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _residual(X, i, o, Q, nq, r, d, passes):  # type: ignore[no-untyped-def]
+    """``r = X[i] - X[o]`` less its projections on the orthonormal rows ``Q[:nq]`` (Gram-Schmidt,
+    ``passes`` times); returns ``|r|^2``."""
+    for k in range(d):
+        r[k] = X[i, k] - X[o, k]
+    for _ in range(passes):
+        for q in range(nq):
+            c = 0.0
+            for k in range(d):
+                c += Q[q, k] * r[k]
+            for k in range(d):
+                r[k] -= c * Q[q, k]
+    s = 0.0
+    for k in range(d):
+        s += r[k] * r[k]
+    return s
+
+
+@njit(cache=True, nogil=True)
+def _ridge_table(size):  # type: ignore[no-untyped-def]
+    """An empty open-addressing table of ``size`` slots: entry (``-1``: free), hash, paired,
+    and the list of used slots."""
+    tab = np.full(size, -1, dtype=np.int64)
+    return tab, np.empty(size, dtype=np.int64), np.zeros(size, dtype=np.bool_), tab.copy()
+
+
 @njit(cache=True, nogil=True)
 def small_hull(X, eps_rel, cap):  # type: ignore[no-untyped-def]
     """Simplicial convex hull of ``X : (m, d)`` (``m > d``), or a refusal.
@@ -159,34 +186,12 @@ def small_hull(X, eps_rel, cap):  # type: ignore[no-untyped-def]
     for n in range(1, d + 1):
         far, best = -1, -1.0
         for i in range(m):
-            for k in range(d):
-                r[k] = X[i, k] - X[sim[0], k]
-            for q in range(n - 1):
-                c = 0.0
-                for k in range(d):
-                    c += Q[q, k] * r[k]
-                for k in range(d):
-                    r[k] -= c * Q[q, k]
-            s = 0.0
-            for k in range(d):
-                s += r[k] * r[k]
+            s = _residual(X, i, sim[0], Q, n - 1, r, d, 1)
             if s > best:
                 best, far = s, i
         if best <= (1e3 * eps) ** 2:
             return DEGENERATE, empty_s, empty_e
-        for k in range(d):
-            r[k] = X[far, k] - X[sim[0], k]
-        for _ in range(2):  # twice: Gram-Schmidt with reorthogonalisation
-            for q in range(n - 1):
-                c = 0.0
-                for k in range(d):
-                    c += Q[q, k] * r[k]
-                for k in range(d):
-                    r[k] -= c * Q[q, k]
-        nr = 0.0
-        for k in range(d):
-            nr += r[k] * r[k]
-        nr = np.sqrt(nr)
+        nr = np.sqrt(_residual(X, far, sim[0], Q, n - 1, r, d, 2))  # reorthogonalised
         for k in range(d):
             Q[n - 1, k] = r[k] / nr
         sim[n] = far
@@ -242,14 +247,11 @@ def small_hull(X, eps_rel, cap):  # type: ignore[no-untyped-def]
     stack = np.empty(cap, dtype=np.int64)
     vis = np.empty(cap, dtype=np.int64)
     new = np.empty(cap, dtype=np.int64)
-    size = 1  # the ridge-matching table, twice the most entries a step may need
+    size = 1  # the ridge-matching table (grown when a step would fill more than half of it)
     while size < 16 * m * (d - 1):
         size *= 2
     mask = size - 1
-    tab = np.full(size, -1, dtype=np.int64)
-    th = np.empty(size, dtype=np.int64)
-    paired = np.zeros(size, dtype=np.bool_)
-    used = np.empty(size, dtype=np.int64)
+    tab, th, paired, used = _ridge_table(size)
     mix = np.empty(m, dtype=np.int64)
     z = np.uint64(0x9E3779B97F4A7C15)
     for i in range(m):  # splitmix64: a fixed random word per point
@@ -326,10 +328,7 @@ def small_hull(X, eps_rel, cap):  # type: ignore[no-untyped-def]
             while nn * (d - 1) * 2 > size:
                 size *= 2
             mask = size - 1
-            tab = np.full(size, -1, dtype=np.int64)
-            th = np.empty(size, dtype=np.int64)
-            paired = np.zeros(size, dtype=np.bool_)
-            used = np.empty(size, dtype=np.int64)
+            tab, th, paired, used = _ridge_table(size)
         nu = 0
         for a in range(nn):
             j = new[a]
