@@ -43,14 +43,23 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
     zone's end. Since ``|a_t| = 1``, ``a_t . w - rho_t >= (a_t . c - rho_t) - |w - c|``: once
     ``suf[t] - |w - c|`` (less a rounding guard) is at least ``slack``, every remaining row is met
     and the scan stops with the answer it would have reached; the bound is looked at every
-    :data:`SCAN_BLOCK` rows. A scan that reads every row makes its wrench the new centre when
-    its least margin is larger than the centre's (``suf`` at the zone's first row).
+    :data:`SCAN_BLOCK` rows. A scan that reads every row keeps its least margin, and its wrench
+    becomes the new centre when that is larger than the centre's (``suf`` at the zone's first
+    row).
+
+    The point's wrenches are tried from the one (index ``cen[u, 9 + K]``) that last filled the
+    zone: neighbouring points fill a zone with the same primitive wrench, so the others are
+    rarely read. The code does not depend on the order (any filling wrench gives FILLS).
     """
     K = W.shape[1]
     a0 = zptr[u]
     a1 = zptr[u + 1]
     have = cen[u, 6] > 0.0
-    for l in range(K):
+    l0 = int(cen[u, 9 + K])
+    for j in range(K):
+        l = l0 + j
+        if l >= K:
+            l -= K
         w0, w1, w2, w3, w4, w5 = (
             W[s, l, 0],
             W[s, l, 1],
@@ -72,51 +81,48 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
             reach = dist * (1.0 + 1e-12) + 1e-11 * (1.0 + size + cen[u, 7])
         ok = True
         full = True
+        least = np.inf  # the least margin over the rows read
         t = a0
         while t < a1:  # blocks of rows; the centre's bound is read once per block
             e = min(t + SCAN_BLOCK, a1)
             for q in range(t, e):
                 v = ZA[q, 0] * w0 + ZA[q, 1] * w1 + ZA[q, 2] * w2 + ZA[q, 3] * w3 + ZA[q, 4] * w4
-                v = v + ZA[q, 5] * w5
-                if v - Zr[q] < slack:
+                v = v + ZA[q, 5] * w5 - Zr[q]
+                if v < slack:
                     ok = False
                     break
+                if v < least:
+                    least = v
             if not ok:
                 break
             if e < a1 and suf[e] - reach >= slack:  # rows e .. a1 - 1 are met
                 full = False
                 break
             t = e
-        if ok:
-            if full:  # every row read: this wrench becomes the centre if it is deeper
-                least = np.inf
-                for t in range(a0, a1):
-                    v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3
-                    v = v + ZA[t, 4] * w4 + ZA[t, 5] * w5
-                    if v - Zr[t] < least:
-                        least = v - Zr[t]
-                if have and least <= suf[a0]:  # no deeper than the centre: keep that
-                    return FILLS
-                least = np.inf
-                for t in range(a1 - 1, a0 - 1, -1):
-                    v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3
-                    v = v + ZA[t, 4] * w4 + ZA[t, 5] * w5
-                    if v - Zr[t] < least:
-                        least = v - Zr[t]
-                    suf[t] = least
-                cen[u, 0] = w0
-                cen[u, 1] = w1
-                cen[u, 2] = w2
-                cen[u, 3] = w3
-                cen[u, 4] = w4
-                cen[u, 5] = w5
-                cen[u, 6] = 1.0
-                cen[u, 7] = abs(w0) + abs(w1) + abs(w2) + abs(w3) + abs(w4) + abs(w5)
-                zmax = 0.0
-                for t in range(a0, a1):
-                    zmax = max(zmax, abs(Zr[t]))
-                cen[u, 7] += zmax
-            return FILLS
+        if not ok:
+            continue
+        cen[u, 9 + K] = l
+        if full and not (have and least <= suf[a0]):  # deeper than the centre: it is the centre
+            least = np.inf
+            for t in range(a1 - 1, a0 - 1, -1):
+                v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3
+                v = v + ZA[t, 4] * w4 + ZA[t, 5] * w5
+                if v - Zr[t] < least:
+                    least = v - Zr[t]
+                suf[t] = least
+            cen[u, 0] = w0
+            cen[u, 1] = w1
+            cen[u, 2] = w2
+            cen[u, 3] = w3
+            cen[u, 4] = w4
+            cen[u, 5] = w5
+            cen[u, 6] = 1.0
+            cen[u, 7] = abs(w0) + abs(w1) + abs(w2) + abs(w3) + abs(w4) + abs(w5)
+            zmax = 0.0
+            for t in range(a0, a1):
+                zmax = max(zmax, abs(Zr[t]))
+            cen[u, 7] += zmax
+        return FILLS
     if mode == SIMPLE:
         return MISSES
     if mode == LP or mode == LP_INLINE:  # LP_INLINE: the LP stage runs the necessary test

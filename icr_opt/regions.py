@@ -258,9 +258,10 @@ class _FingerGrower:
         self.mark = np.zeros(S, dtype=np.int64)
         self.stamp = 0
         self.counts = np.zeros(2, dtype=np.int64)
-        # each zone's centre wrench and suffix margins (see _kernels.eval_pair): none yet
-        # and the convex combination that last met each zone (the LP stage's first try)
-        self.cen = np.zeros((self.nz, 9 + self.W.shape[1]), dtype=np.float64)
+        # each zone's centre wrench and suffix margins (see _kernels.eval_pair): none yet,
+        # the convex combination that last met each zone (the LP stage's first try) and the
+        # primitive wrench that last filled it (tried first)
+        self.cen = np.zeros((self.nz, 10 + self.W.shape[1]), dtype=np.float64)
         self.suf = np.empty(len(self.Zr), dtype=np.float64)
         self.stats = InclusionStats()
 
