@@ -26,6 +26,16 @@ LP_FILLS = 2  # the LP / SOCP test found the zone filled
 #: ``LP_INLINE``: each uncovered zone's LP stage at once, the necessary test first (compiled).
 SIMPLE, LP, LP_NECESSARY, LP_INLINE = -1, 0, 1, 2
 
+
+def zone_table(nz: int, K: int) -> np.ndarray:
+    """The per-zone state ``cen`` of :func:`eval_pair` and :func:`_lp_zone` for ``nz`` zones and
+    ``K`` wrenches per point, empty (no centre, no combination, wrench 0 first): columns
+    ``0:6`` the centre wrench, ``6`` whether there is one, ``7`` its scale, ``8 : 8 + K`` the
+    last convex combination, ``8 + K`` whether there is one, ``9 + K`` the primitive wrench
+    that last filled the zone."""
+    return np.zeros((nz, 10 + K), dtype=np.float64)
+
+
 #: Rows a fill confirmation reads between two looks at the zone centre's bound (see
 #: :func:`eval_pair`): the bound costs a load and a compare, so checking it on every row made
 #: the scan about 25 % slower per row than the dot products alone.
@@ -55,7 +65,9 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
     a0 = zptr[u]
     a1 = zptr[u + 1]
     have = cen[u, 6] > 0.0
-    l0 = int(cen[u, 9 + K])
+    l0 = int(cen[u, 9 + K]) if cen.shape[1] > 9 + K else 0  # see zone_table
+    if l0 < 0 or l0 >= K:  # not a wrench index: start at the first
+        l0 = 0
     for j in range(K):
         l = l0 + j
         if l >= K:
@@ -477,29 +489,88 @@ def merged_incidence(local, inverse, n_groups, nv, d):  # type: ignore[no-untype
 
 
 @njit(cache=True, nogil=True)
-def room_order(by_room, fptr, fidx, A, rho):  # type: ignore[no-untyped-def]
-    """The facets in the order ``by_room``, as contiguous copies: their vertex lists (CSR
-    ``rptr, ridx``), normals and shifted offsets. Built once per growth and shared by the
-    fingers, so that each finger's :func:`finger_zones` reads them in sequence instead of
-    gathering rows at random."""
-    nf = len(by_room)
-    rptr = np.zeros(nf + 1, dtype=np.int64)
-    for t in range(nf):
-        j = by_room[t]
-        rptr[t + 1] = rptr[t] + fptr[j + 1] - fptr[j]
-    ridx = np.empty(rptr[nf], dtype=np.int32)  # vertex numbers: half the memory of int64
-    RA = np.empty((nf, 6), dtype=np.float64)
-    Rr = np.empty(nf, dtype=np.float64)
-    for t in range(nf):
-        j = by_room[t]
-        p = rptr[t]
-        for q in range(fptr[j], fptr[j + 1]):
-            ridx[p] = np.int32(fidx[q])
-            p += 1
-        for k in range(6):
-            RA[t, k] = A[j, k]
-        Rr[t] = rho[j]
-    return rptr, ridx, RA, Rr
+def gram_full_rank(W, ratio):  # type: ignore[no-untyped-def]
+    """Whether both ``W^T W`` and ``D^T D`` (``D = W[1:] - W[0]``, the affine directions) have
+    ``lambda_min > ratio * lambda_max > 0`` (see :func:`icr_opt.hull.surely_full_rank`)."""
+    m = W.shape[0]
+    G = np.zeros((6, 6))
+    H = np.zeros((6, 6))
+    for i in range(m):
+        for a in range(6):
+            wa = W[i, a]
+            da = W[i, a] - W[0, a]
+            for c in range(a, 6):
+                G[a, c] += wa * W[i, c]
+                H[a, c] += da * (W[i, c] - W[0, c])
+    for a in range(6):
+        for c in range(a):
+            G[a, c] = G[c, a]
+            H[a, c] = H[c, a]
+    lg = np.linalg.eigvalsh(G)
+    lh = np.linalg.eigvalsh(H)
+    return lg[5] > 0 and lg[0] > ratio * lg[5] and lh[5] > 0 and lh[0] > ratio * lh[5]
+
+
+@njit(cache=True, nogil=True)
+def zone_fingers(pts, pptr, pidx):  # type: ignore[no-untyped-def]
+    """Every finger's zones, as CSR ``(indptr, indices)``: zone ``z`` (a hull vertex, of the
+    point ``pts[z]``) is finger ``f``'s when its point lies in the patch
+    ``pidx[pptr[f] : pptr[f + 1]]``; each finger's zones ascending."""
+    F = len(pptr) - 1
+    nz = len(pts)
+    n = 0
+    for z in range(nz):
+        n = max(n, pts[z] + 1)
+    for t in range(len(pidx)):
+        n = max(n, pidx[t] + 1)
+    mark = np.full(n, -1, dtype=np.int64)
+    indptr = np.zeros(F + 1, dtype=np.int64)
+    for f in range(F):  # count
+        for t in range(pptr[f], pptr[f + 1]):
+            mark[pidx[t]] = f
+        c = 0
+        for z in range(nz):
+            if mark[pts[z]] == f:
+                c += 1
+        indptr[f + 1] = indptr[f] + c
+    mark[:] = -1
+    indices = np.empty(indptr[F], dtype=np.int64)
+    for f in range(F):  # fill
+        for t in range(pptr[f], pptr[f + 1]):
+            mark[pidx[t]] = f
+        p = indptr[f]
+        for z in range(nz):
+            if mark[pts[z]] == f:
+                indices[p] = z
+                p += 1
+    return indptr, indices
+
+
+@njit(cache=True, nogil=True)
+def facets_by_room(b, rho):  # type: ignore[no-untyped-def]
+    """The facets in order of least room ``b_j - rho_j`` first (rooms clipped at 0), by one sort
+    of int64 keys: the room quantised to ``62 - bits`` bits above the facet number (``bits`` to
+    hold it). Ties and rooms within about ``1e-9`` of the largest room come in facet order: the
+    order only speeds up the rejection of a wrench, it decides nothing."""
+    nf = len(b)
+    bits = 1
+    while (1 << bits) <= nf:  # int(nf).bit_length(), at least 1
+        bits += 1
+    room = np.empty(nf, dtype=np.float64)
+    top = 0.0
+    for j in range(nf):
+        room[j] = max(b[j] - rho[j], 0.0)
+        top = max(top, room[j])
+    levels = float(2 ** (62 - bits) - 1)
+    scale = levels / top if top > 0 else 0.0
+    key = np.empty(nf, dtype=np.int64)
+    for j in range(nf):
+        key[j] = (np.int64(room[j] * scale) << bits) | j
+    key.sort()
+    mask = (np.int64(1) << bits) - 1
+    for j in range(nf):
+        key[j] &= mask
+    return key
 
 
 @njit(cache=True, nogil=True)
@@ -519,6 +590,39 @@ def vertex_rows(rptr, ridx, deg):  # type: ignore[no-untyped-def]
             vrows[pos[v]] = np.int32(t)
             pos[v] += 1
     return vptr, vrows
+
+
+@njit(cache=True, nogil=True)
+def room_order(b, rho, fptr, fidx, A, deg, gather):  # type: ignore[no-untyped-def]
+    """The facets in the order of :func:`facets_by_room` (returned first, as ``by_room``), as
+    contiguous copies: their vertex lists (CSR ``rptr, ridx``), normals and shifted offsets.
+    Built once per growth and shared by the fingers, so that each finger's
+    :func:`finger_zones` reads them in sequence instead of gathering rows at random. With
+    ``gather``, also every hull vertex's facets in that order (``vptr, vrows``, see
+    :func:`vertex_rows`; ``deg``: each vertex's number of facets), else those are empty."""
+    by_room = facets_by_room(b, rho)
+    nf = len(by_room)
+    rptr = np.zeros(nf + 1, dtype=np.int64)
+    for t in range(nf):
+        j = by_room[t]
+        rptr[t + 1] = rptr[t] + fptr[j + 1] - fptr[j]
+    ridx = np.empty(rptr[nf], dtype=np.int32)  # vertex numbers: half the memory of int64
+    RA = np.empty((nf, 6), dtype=np.float64)
+    Rr = np.empty(nf, dtype=np.float64)
+    for t in range(nf):
+        j = by_room[t]
+        p = rptr[t]
+        for q in range(fptr[j], fptr[j + 1]):
+            ridx[p] = np.int32(fidx[q])
+            p += 1
+        for k in range(6):
+            RA[t, k] = A[j, k]
+        Rr[t] = rho[j]
+    if gather:
+        vptr, vrows = vertex_rows(rptr, ridx, deg)
+    else:
+        vptr, vrows = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int32)
+    return by_room, rptr, ridx, RA, Rr, vptr, vrows
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -152,7 +152,7 @@ def wrench_matrix(W: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return (
         W[idx].reshape(-1, 6),
         np.repeat(idx, K),
-        np.tile(np.arange(K), len(idx)),
+        np.arange(len(idx) * K, dtype=np.int64) % K,  # np.tile(np.arange(K), n), faster
     )
 
 

@@ -114,8 +114,9 @@ def grasp_spaces(
     t0 = time.perf_counter()
     conv = surface.conventions
     I = surface.check_indices(centers)
-    if len(np.unique(I)) != len(I):
-        dup = [int(v) for v in I if (I == v).sum() > 1][0]
+    vals = I.tolist()
+    if len(set(vals)) != len(vals):
+        dup = next(v for v in vals if vals.count(v) > 1)
         raise InputError(f"centre {dup} is given more than once")
     r = real("the patch radius r", patch_radius, minimum=0.0)
     model = ContactModel(
@@ -134,8 +135,7 @@ def grasp_spaces(
         surface.graph, surface.vertices, I, r, metric, surface.valid, symmetric=True
     )
     grasp = np.unique(pt.matrix.indices)
-    n_valid = int(surface.valid.sum())
-    if r > 0 and int(pt.sizes.max()) >= n_valid:
+    if r > 0 and int(pt.sizes.max()) >= (n_valid := int(surface.valid.sum())):
         warnings.warn(
             f"patch radius {r:g} covers the whole object: a patch holds all {n_valid} contact "
             "vertices, so every grasp has the same GWS",

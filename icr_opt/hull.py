@@ -66,6 +66,25 @@ def affine_rank(W: np.ndarray, rel: float = tol.rank_relative) -> int:
     return linear_rank(W[1:] - W[0], rel)
 
 
+#: :func:`surely_full_rank` answers only for at most this many wrenches (the Gram matrices'
+#: rounding, about ``m * 6 * 1.1e-16`` of the largest eigenvalue, stays below 1e-12).
+GRAM_RANK_WRENCHES = 1024
+
+
+def surely_full_rank(W: np.ndarray, rel: float = tol.rank_relative) -> bool:
+    """True when :func:`linear_rank` and :func:`affine_rank` of ``W`` are certainly both 6, by
+    the eigenvalues of the two 6 x 6 Gram matrices (:func:`icr_opt._kernels.gram_full_rank`):
+    ``lambda_min > max(1e-10, (1e3 rel)^2) lambda_max``, so that ``s_min / s_max`` exceeds
+    ``rel`` a thousandfold even after the Gram matrices' rounding. False means "ask the SVDs"
+    (a flat or ill-conditioned set, or more than :data:`GRAM_RANK_WRENCHES` wrenches); the two
+    SVDs cost about 60 us on 28 wrenches, this about 10 us."""
+    if not 7 <= len(W) <= GRAM_RANK_WRENCHES:
+        return False
+    from ._kernels import gram_full_rank
+
+    return bool(gram_full_rank(W, max(1e-10, (1e3 * rel) ** 2)))
+
+
 @dataclass
 class WrenchSpace:
     """The convex hull of a wrench set.
@@ -227,7 +246,8 @@ def compute_wrench_space(
     m = len(W)
     point_of = np.zeros(m, np.int64) if point_of is None else np.asarray(point_of, np.int64)
     edge_of = np.arange(m, dtype=np.int64) if edge_of is None else np.asarray(edge_of, np.int64)
-    rank = linear_rank(W)
+    full = surely_full_rank(W)  # both ranks 6 without the SVDs (the usual case)
+    rank = 6 if full else linear_rank(W)
 
     def flat() -> WrenchSpace:
         return WrenchSpace(
@@ -235,7 +255,7 @@ def compute_wrench_space(
             sp.csr_matrix((0, 0), dtype=bool), 0, rank,
         )  # fmt: skip
 
-    if m < 7 or affine_rank(W) < 6:
+    if not full and (m < 7 or affine_rank(W) < 6):
         return flat()
     simplicial = _certified_hull(W, qhull_options) if small_hull else None
     if simplicial is not None:

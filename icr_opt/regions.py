@@ -90,18 +90,13 @@ class Prototype:
     def facets_by_room(self) -> np.ndarray:
         """Facets in order of least room ``b_j - rho_j`` first (ties and rooms within about
         ``1e-9`` of the largest room in any order: the order only speeds up the rejection of a
-        wrench, it decides nothing). Computed once and shared by the fingers.
+        wrench, it decides nothing; :func:`icr_opt._kernels.facets_by_room`). Computed once and
+        shared by the fingers.
         """
         if "by_room" not in self._cache:
-            room = np.maximum(self.gws.b - self.zones.rho, 0.0)
-            nf = len(room)
-            bits = max(int(nf).bit_length(), 1)
-            top = float(room.max()) if nf else 0.0
-            # one int64 sort of (quantised room, facet) keys, much faster than a stable argsort
-            levels = float(2 ** (62 - bits) - 1)
-            q = (room * (levels / top) if top > 0 else np.zeros(nf)).astype(np.int64)
-            key = np.sort((q << bits) | np.arange(nf, dtype=np.int64))
-            self._cache["by_room"] = key & ((1 << bits) - 1)
+            from ._kernels import facets_by_room
+
+            self._cache["by_room"] = facets_by_room(self.gws.b, self.zones.rho)
         return self._cache["by_room"]
 
     def room_order(self) -> tuple[np.ndarray, ...]:
@@ -111,19 +106,19 @@ class Prototype:
         (:func:`icr_opt._kernels.vertex_rows`), cached until :meth:`drop_room_order`. Region
         growth builds them once, before its threads start."""
         if "room" not in self._cache:
-            from ._kernels import room_order, vertex_rows
+            from ._kernels import room_order
 
             fv = self.gws.facet_vertex_incidence()
-            rptr, ridx, RA, Rr = room_order(
-                self.facets_by_room(), fv.indptr.astype(np.int64), fv.indices,
-                np.ascontiguousarray(self.zones.A, dtype=np.float64),
+            gather = self.gws.n_facets <= GATHER_FACETS
+            by_room, *room = room_order(
+                np.ascontiguousarray(self.gws.b, dtype=np.float64),
                 np.ascontiguousarray(self.zones.rho, dtype=np.float64),
+                fv.indptr.astype(np.int64), fv.indices,
+                np.ascontiguousarray(self.zones.A, dtype=np.float64),
+                self.gws.vertex_degrees(), gather,
             )  # fmt: skip
-            if len(Rr) <= GATHER_FACETS:
-                vptr, vrows = vertex_rows(rptr, ridx, self.gws.vertex_degrees())
-                self._cache["room"] = (rptr, ridx, RA, Rr, vptr, vrows)
-            else:
-                self._cache["room"] = (rptr, ridx, RA, Rr)
+            self._cache["by_room"] = by_room
+            self._cache["room"] = tuple(room if gather else room[:4])
         return self._cache["room"]
 
     def drop_room_order(self) -> None:
@@ -202,7 +197,7 @@ def build_prototype(
     if isinstance(task, BallTask) and task.radius <= 0:
         raise InputError("the task ball has radius 0: give alpha in (0, 1] or tws_radius > 0")
     margin = check_task_contained(gws.A, gws.b, task, "grasp wrench space")
-    zones = compute_search_zones(gws, task, patches)
+    zones = compute_search_zones(gws, task, g.patches)
     t3 = time.perf_counter()
     timings = {**g.timings, "zones_s": t3 - t2}
     return Prototype(
@@ -261,7 +256,9 @@ class _FingerGrower:
         # each zone's centre wrench and suffix margins (see _kernels.eval_pair): none yet,
         # the convex combination that last met each zone (the LP stage's first try) and the
         # primitive wrench that last filled it (tried first)
-        self.cen = np.zeros((self.nz, 10 + self.W.shape[1]), dtype=np.float64)
+        from ._kernels import zone_table
+
+        self.cen = zone_table(self.nz, self.W.shape[1])
         self.suf = np.empty(len(self.Zr), dtype=np.float64)
         self.stats = InclusionStats()
 

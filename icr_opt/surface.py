@@ -463,24 +463,25 @@ class Surface:
             raise InputError(
                 f"{what} indices must be a non-empty list of integers, not {_short(idx)}"
             )
-        if arr.dtype == bool or not (
-            np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)
-        ):
+        kind = arr.dtype.kind  # 'i'/'u' integers, 'f' floats (numpy's issubdtype is slower)
+        if kind not in "iuf":
             raise InputError(f"{what} indices must be integers, not {_short(idx)}")
-        if not np.issubdtype(arr.dtype, np.integer):
+        if kind == "f":
             if not np.all(np.mod(arr, 1) == 0):
                 raise InputError(f"{what} indices must be integers, not {arr.tolist()}")
             arr = arr.astype(np.int64)
-        bad = arr[(arr < 0) | (arr >= self.n_vertices)]
-        if bad.size:
+        n = self.n_vertices
+        vals = arr.tolist()  # a few centres: Python's min and max beat numpy's masks
+        if min(vals) < 0 or max(vals) >= n:
+            bad = next(v for v in vals if v < 0 or v >= n)
             raise InputError(
-                f"{what} index {int(bad[0])} is out of range: the mesh has {self.n_vertices} "
-                f"vertices (0..{self.n_vertices - 1})"
+                f"{what} index {int(bad)} is out of range: the mesh has {n} vertices (0..{n - 1})"
             )
-        undefined = arr[~self.valid[arr]]
-        if undefined.size:
+        arr = arr.astype(np.int64)
+        if not self.valid[arr].all():
+            undefined = arr[~self.valid[arr]]
             raise InputError(f"{what} vertex {int(undefined[0])} has an undefined normal")
-        return arr.astype(np.int64)
+        return arr
 
 
 def _short(x: Any, n: int = 60) -> str:

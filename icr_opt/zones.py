@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._sparse import csr
+from .contact import Patches
 from .hull import WrenchSpace
 from .task import Task
 
@@ -75,7 +76,9 @@ class SearchZones:
         return self.A[j], self.rho[j]
 
 
-def compute_search_zones(gws: WrenchSpace, task: Task, patches: list[np.ndarray]) -> SearchZones:
+def compute_search_zones(
+    gws: WrenchSpace, task: Task, patches: list[np.ndarray] | Patches
+) -> SearchZones:
     """One zone per GWS vertex; zones assigned to fingers by the patch of their point.
 
     Parameters
@@ -83,22 +86,21 @@ def compute_search_zones(gws: WrenchSpace, task: Task, patches: list[np.ndarray]
     gws : WrenchSpace
         The grasp's GWS (not flat).
     task : BallTask or PolytopeTask
-    patches : list of (n_f,) int
+    patches : list of (n_f,) int, or Patches
         ``P(I_f)`` per finger. A point in two patches gives its zones to both fingers.
     """
+    from ._kernels import zone_fingers
+
     rho = task.support(gws.A)
     pts = gws.point_of[gws.vertices]
-    n = int(max([pts.max(initial=-1)] + [int(np.max(p, initial=-1)) for p in patches])) + 1
-    cols = []
-    for patch in patches:  # the zones of the vertices whose point is in the patch, ascending
-        inside = np.zeros(n, dtype=bool)
-        inside[np.asarray(patch, dtype=np.int64)] = True
-        cols.append(np.flatnonzero(inside[pts]))
-    indptr = np.zeros(len(patches) + 1, dtype=np.int64)
-    indptr[1:] = np.cumsum([len(c) for c in cols])
-    indices = np.concatenate(cols) if cols else np.zeros(0, np.int64)
-    fingers = csr(
-        np.ones(len(indices), bool), indices.astype(np.int64, copy=False), indptr,
-        (len(patches), len(gws.vertices)),
-    )  # fmt: skip
+    if isinstance(patches, Patches):  # already one CSR array pair
+        pptr = patches.matrix.indptr.astype(np.int64)
+        pidx = patches.matrix.indices.astype(np.int64)
+    else:
+        pptr = np.zeros(len(patches) + 1, dtype=np.int64)
+        pptr[1:] = np.cumsum([len(p) for p in patches])
+        pidx = np.concatenate([np.asarray(p, dtype=np.int64).ravel() for p in patches] or [[]])
+        pidx = pidx.astype(np.int64, copy=False)
+    indptr, indices = zone_fingers(pts.astype(np.int64, copy=False), pptr, pidx)
+    fingers = csr(np.ones(len(indices), bool), indices, indptr, (len(pptr) - 1, len(gws.vertices)))
     return SearchZones(gws.A, rho, pts, gws.edge_of[gws.vertices], fingers, gws)

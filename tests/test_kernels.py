@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import reference_surface, reference_vectors, requires_reference
 
-from icr_opt._kernels import FILLS, LP_NECESSARY, MISSES, NEEDS_LP, SIMPLE, eval_pair
+from icr_opt._kernels import FILLS, LP_NECESSARY, MISSES, NEEDS_LP, SIMPLE, eval_pair, zone_table
 from icr_opt.contact import _euclidean_patch, patch_lists
 from icr_opt.inclusion import necessary_fill, simple_fill
 from icr_opt.regions import _FingerGrower, build_prototype
@@ -63,7 +63,7 @@ def test_pair_codes_equal_the_vectorised_simple_and_necessary_tests(beer_can_r5)
     zs = np.arange(g.nz)
 
     def fresh() -> tuple[np.ndarray, np.ndarray]:  # no zone centre: every row is read
-        return np.zeros((g.nz, 8)), np.empty(len(g.Zr))
+        return zone_table(g.nz, g.W.shape[1]), np.empty(len(g.Zr))
 
     simple = simple_fill(p.W[pts], p.zones, g.zsel)  # (points, zones)
     nec = necessary_fill(p.W[pts], p.zones, g.zsel)
@@ -126,7 +126,7 @@ def test_zone_centres_decide_as_full_scans(beer_can_r5):
         for u in range(g.nz):
             args = (g.W, g.ZA, g.Zr, g.zptr, s, u, 0.0, SIMPLE)
             with_centre = eval_pair(*args, g.cen.copy(), g.suf.copy())
-            fresh = eval_pair(*args, np.zeros((g.nz, 8)), np.empty(len(g.Zr)))
+            fresh = eval_pair(*args, zone_table(g.nz, g.W.shape[1]), np.empty(len(g.Zr)))
             assert with_centre == fresh
             n_fills += fresh == FILLS
     assert n_fills > 100
@@ -266,7 +266,7 @@ def test_lp_stage_combinations_are_witnesses(beer_can_r5):
                 rows = slice(g.zptr[u], g.zptr[u + 1])
                 assert lam[:K].min() >= 0 and abs(lam[:K].sum() - 1) < 1e-12
                 assert (g.ZA[rows] @ w - g.Zr[rows] >= -1e-12).all()
-                cen = np.zeros((g.nz, 9 + K))
+                cen = zone_table(g.nz, K)
                 cen[u, 8 : 8 + K] = lam[:K]
                 cen[u, 8 + K] = 1.0
                 if (g.ZA[rows] @ w - g.Zr[rows] > 1e-12).all():

@@ -1,0 +1,142 @@
+"""The compiled shortcuts of the set-up (issue 6) against the numpy code they replaced.
+
+Each shortcut must give exactly what the code before it gave: the facets' room order
+(:func:`icr_opt._kernels.facets_by_room`), the fingers' zone lists
+(:func:`icr_opt._kernels.zone_fingers`), and the rank tests (:func:`icr_opt.hull.surely_full_rank`
+may only say "full" where both SVD ranks are 6).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from icr_opt._kernels import facets_by_room, zone_fingers
+from icr_opt.hull import GRAM_RANK_WRENCHES, affine_rank, linear_rank, surely_full_rank
+from icr_opt.zones import compute_search_zones
+
+SETTINGS = settings(max_examples=60, deadline=None, derandomize=True)
+
+
+def _by_room_numpy(b: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """The numpy order that :func:`facets_by_room` replaced (``Prototype.facets_by_room``)."""
+    room = np.maximum(b - rho, 0.0)
+    nf = len(room)
+    bits = max(int(nf).bit_length(), 1)
+    top = float(room.max()) if nf else 0.0
+    levels = float(2 ** (62 - bits) - 1)
+    q = (room * (levels / top) if top > 0 else np.zeros(nf)).astype(np.int64)
+    key = np.sort((q << bits) | np.arange(nf, dtype=np.int64))
+    return key & ((1 << bits) - 1)
+
+
+@SETTINGS
+@given(
+    st.integers(0, 3000),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from(["spread", "ties", "zeros", "one"]),
+)
+def test_room_order_equals_the_numpy_order(nf, seed, kind):
+    rng = np.random.default_rng(seed)
+    b = rng.uniform(0.5, 2.0, nf)
+    rho = rng.uniform(0.0, 1.0, nf)
+    if kind == "ties":  # many equal rooms: the facet number breaks the tie
+        rho = b - rng.integers(0, 4, nf) * 0.25
+    elif kind == "zeros":  # rooms clipped at 0 (a shifted facet past the hull)
+        rho = b + rng.uniform(0.0, 1.0, nf)
+    elif kind == "one":
+        rho = b - 1.0
+    got = facets_by_room(b, rho)
+    assert got.dtype == np.int64
+    np.testing.assert_array_equal(got, _by_room_numpy(b, rho))
+
+
+def _zone_fingers_numpy(pts: np.ndarray, patches: list[np.ndarray]) -> list[np.ndarray]:
+    """The numpy zone lists that :func:`zone_fingers` replaced (``compute_search_zones``)."""
+    n = int(max([pts.max(initial=-1)] + [int(np.max(p, initial=-1)) for p in patches])) + 1
+    out = []
+    for patch in patches:
+        inside = np.zeros(n, dtype=bool)
+        inside[np.asarray(patch, dtype=np.int64)] = True
+        out.append(np.flatnonzero(inside[pts]))
+    return out
+
+
+@SETTINGS
+@given(st.integers(1, 400), st.integers(1, 6), st.integers(0, 2**32 - 1))
+def test_zone_fingers_equal_the_numpy_lists(n_points, F, seed):
+    rng = np.random.default_rng(seed)
+    pts = rng.integers(0, n_points, rng.integers(0, 300))  # repeated points: several wrenches
+    patches = [
+        np.unique(rng.integers(0, n_points + 5, rng.integers(0, 40))) for _ in range(F)
+    ]  # overlapping patches, some empty, some beyond every zone's point
+    pptr = np.zeros(F + 1, dtype=np.int64)
+    pptr[1:] = np.cumsum([len(p) for p in patches])
+    pidx = np.concatenate(patches).astype(np.int64)
+    indptr, indices = zone_fingers(pts.astype(np.int64), pptr, pidx)
+    want = _zone_fingers_numpy(pts, patches)
+    for f in range(F):
+        np.testing.assert_array_equal(indices[indptr[f] : indptr[f + 1]], want[f])
+
+
+def test_search_zones_take_patches_or_lists(box_surface):
+    """``compute_search_zones`` gives the same fingers from a ``Patches`` object and a list."""
+    from icr_opt.grasp import grasp_spaces
+    from icr_opt.task import BallTask
+
+    s = box_surface
+    I = [int(np.argmax(s.vertices @ d)) for d in np.eye(3)] + [int(np.argmin(s.vertices[:, 0]))]
+    g = grasp_spaces(s, I, mu=0.8, cone_edges=6, patch_radius=0.3)
+    task = BallTask(1e-3, None)
+    a = compute_search_zones(g.gws, task, g.patches)
+    b = compute_search_zones(g.gws, task, [g.patches[f] for f in range(len(I))])
+    assert a.fingers.shape == b.fingers.shape == (4, len(g.gws.vertices))
+    assert (a.fingers != b.fingers).nnz == 0 and a.fingers.nnz > 0
+
+
+def _sets(seed: int, m: int, kind: str) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    W = rng.standard_normal((m, 6))
+    if kind == "flat":  # a 5-D linear subspace
+        W[:, 5] = W[:, :5] @ rng.standard_normal(5)
+    elif kind == "affine-flat":  # a 5-D affine plane off the origin: linear rank 6
+        W[:, 5] = 1.0 + W[:, :5] @ rng.standard_normal(5)
+    elif kind == "thin":  # full rank, but only just (s_min / s_max about 1e-8)
+        W[:, 5] *= 1e-8
+    elif kind == "far":  # a small cluster far from the origin
+        W = 1e6 + W
+    elif kind == "scaled":
+        W *= 10.0 ** rng.uniform(-6, 6)
+    return W
+
+
+@SETTINGS
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(1, 80),
+    st.sampled_from(["general", "flat", "affine-flat", "thin", "far", "scaled"]),
+)
+def test_surely_full_rank_only_where_both_svd_ranks_are_six(seed, m, kind):
+    W = _sets(seed, m, kind)
+    full = surely_full_rank(W)
+    if full:
+        assert linear_rank(W) == 6 and affine_rank(W) == 6
+    if kind == "general" and m >= 12:  # well-conditioned sets take the shortcut
+        assert full
+    if kind in ("flat", "affine-flat", "thin") or m < 7:
+        assert not full
+
+
+def test_surely_full_rank_leaves_large_sets_to_the_svds():
+    W = np.random.default_rng(1).standard_normal((GRAM_RANK_WRENCHES + 1, 6))
+    assert not surely_full_rank(W) and linear_rank(W) == 6
+
+
+@pytest.mark.parametrize("bad", [[0, -1], [0, 10**9], [1.5, 2], [True, False], ["a"], []])
+def test_check_indices_still_refuses(box_surface, bad):
+    from icr_opt.exceptions import InputError
+
+    with pytest.raises(InputError):
+        box_surface.check_indices(bad)
