@@ -97,15 +97,12 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
         t = a0
         while t < a1:  # blocks of rows; the centre's bound is read once per block
             e = min(t + SCAN_BLOCK, a1)
-            for q in range(t, e):
+            for q in range(t, e):  # a whole block, without a branch per row: faster
                 v = ZA[q, 0] * w0 + ZA[q, 1] * w1 + ZA[q, 2] * w2 + ZA[q, 3] * w3 + ZA[q, 4] * w4
                 v = v + ZA[q, 5] * w5 - Zr[q]
-                if v < slack:
-                    ok = False
-                    break
-                if v < least:
-                    least = v
-            if not ok:
+                least = min(least, v)
+            if least < slack:
+                ok = False
                 break
             if e < a1 and suf[e] - reach >= slack:  # rows e .. a1 - 1 are met
                 full = False
