@@ -29,11 +29,13 @@ SIMPLE, LP, LP_NECESSARY, LP_INLINE = -1, 0, 1, 2
 
 def zone_table(nz: int, K: int) -> np.ndarray:
     """The per-zone state ``cen`` of :func:`eval_pair` and :func:`_lp_zone` for ``nz`` zones and
-    ``K`` wrenches per point, empty (no centre, no combination, wrench 0 first): columns
-    ``0:6`` the centre wrench, ``6`` whether there is one, ``7`` its scale, ``8 : 8 + K`` the
-    last convex combination, ``8 + K`` whether there is one, ``9 + K`` the primitive wrench
-    that last filled the zone."""
-    return np.zeros((nz, 10 + K), dtype=np.float64)
+    ``K`` wrenches per point, empty (no centre, no combination, no Farkas vector, wrench 0
+    first): columns ``0:6`` the centre wrench, ``6`` whether there is one, ``7`` its scale,
+    ``8 : 8 + K`` the last convex combination, ``8 + K`` whether there is one, ``9 + K`` the
+    primitive wrench that last filled the zone, then the last Farkas vector (at most ``K``
+    rows, see :func:`_farkas_misses`): ``10 + K : 10 + 2K`` its rows (zone-local) and
+    ``10 + 2K : 10 + 3K`` their weights (all 0: none)."""
+    return np.zeros((nz, 10 + 3 * K), dtype=np.float64)
 
 
 #: Rows a fill confirmation reads between two looks at the zone centre's bound (see
@@ -685,7 +687,7 @@ def finger_zones_gather(vptr, vrows, by_room, zsel, RA, Rr, with_facets):  # typ
 
 
 @njit(cache=True, nogil=True)
-def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam_out):  # type: ignore[no-untyped-def]
+def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam_out, far_out):  # type: ignore[no-untyped-def]
     """Proposition 1 for point ``s`` and finger zone ``u``, as far as it goes without a solver.
 
     Returns ``(answer, C, rho)``. ``answer`` is ``MISSES`` when the necessary test fails (some
@@ -695,7 +697,9 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam_out):  # type: ig
     decides, with ``C[t, l] = a_t . w_l`` for the facets that some wrench violates (``< rho_t``;
     the others hold for every convex combination), in ascending facet order (``Zf``: the facet
     of every row of ``ZA``). On ``FILLS`` and ``LP_FILLS`` the convex combination that meets
-    the zone goes to ``lam_out[:K]`` (weights summing to 1).
+    the zone goes to ``lam_out[:K]`` (weights summing to 1); on ``LP_MISSES`` the Farkas vector
+    goes to ``far_out`` (``2 K`` entries: zone-local rows, then their weights summing to 1;
+    unused entries weigh 0), for :func:`_farkas_misses`.
     """
     K = W.shape[1]
     a0 = zptr[u]
@@ -751,10 +755,18 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam_out):  # type: ig
                 lam_out[l2] = 0.5
                 return FILLS, C, rho
     if band >= 0.0:
-        lo, hi = game_bounds(C, rho, 50 * (m + K), 0.0, -band, lam_out[:K])
+        y = np.zeros(m, dtype=np.float64)
+        lo, hi = game_bounds(C, rho, 50 * (m + K), 0.0, -band, lam_out[:K], y)
         if lo >= 0.0:
             return LP_FILLS, C, rho
         if hi < -band:
+            far_out[:] = 0.0
+            j = 0
+            for i in range(m):
+                if y[i] > 0.0 and j < K:
+                    far_out[j] = keep[i] - a0
+                    far_out[K + j] = y[i]
+                    j += 1
             return LP_MISSES, C, rho
     order = np.argsort(Zf[keep[:m]])
     Cs = np.empty((m, K), dtype=np.float64)
@@ -884,6 +896,34 @@ def _combination_fills(W, ZA, Zr, zptr, s, u, cen, K):  # type: ignore[no-untype
     return True
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _farkas_misses(W, ZA, Zr, zptr, s, u, cen, K, band):  # type: ignore[no-untyped-def]
+    """Whether the zone's last Farkas vector (``cen[u, 10 + K :]``, see :func:`zone_table`)
+    proves that no convex combination of point ``s``'s wrenches meets zone ``u``: with weights
+    ``y_i`` (summing to 1) on rows ``t_i``, ``max_l sum_i y_i (a_t_i . w_l - rho_t_i) < -band``
+    bounds ``sum_i y_i (a_t_i . x - rho_t_i)`` for every combination ``x``, so some facet is
+    missed by more than ``band``: the test of :func:`game_bounds`'s ``hi``, on at most ``K``
+    rows. A neighbour's certificate usually serves."""
+    tot = 0.0
+    for i in range(K):
+        tot += cen[u, 10 + 2 * K + i]
+    if tot <= 0.0:
+        return False
+    a0 = zptr[u]
+    for l in range(K):
+        acc = 0.0
+        for i in range(K):
+            y = cen[u, 10 + 2 * K + i]
+            if y > 0.0:
+                t = a0 + int(cen[u, 10 + K + i])
+                v = ZA[t, 0] * W[s, l, 0] + ZA[t, 1] * W[s, l, 1] + ZA[t, 2] * W[s, l, 2]
+                v = v + ZA[t, 3] * W[s, l, 3] + ZA[t, 4] * W[s, l, 4] + ZA[t, 5] * W[s, l, 5]
+                acc += y * (v - Zr[t])
+        if acc / tot >= -band:
+            return False
+    return True
+
+
 @njit(cache=True, nogil=True)
 def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, pend, n_pend,
              counts, cen):  # fmt: skip
@@ -897,9 +937,11 @@ def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, p
     Before all that, the convex combination that last met the zone (``cen[u, 8 : 8 + K]``, set
     when ``cen[u, 8 + K] > 0``) is tried on the point's own wrenches: a neighbour's weights
     usually serve, and meeting every facet proves the pair as the witnesses do, for one pass
-    over the zone's rows instead of its LP."""
+    over the zone's rows instead of its LP. Then the zone's last Farkas vector
+    (:func:`_farkas_misses`, at most ``K`` rows) may prove it missed, as a certificate."""
     K = W.shape[1]
     lam = np.empty(K + 1, dtype=np.float64)
+    far = np.empty(2 * K, dtype=np.float64)
     for t in range(pptr[c], pptr[c + 1]):
         s = pidx[t]
         r = row_of[s]
@@ -909,11 +951,18 @@ def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, p
             counts[4] += 1
             code[r, u] = LP_FILLS
             return True, n_pend
-        answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam)
+        if _farkas_misses(W, ZA, Zr, zptr, s, u, cen, K, band):
+            counts[5] += 1
+            code[r, u] = LP_MISSES
+            continue
+        answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam, far)
         if answer == FILLS or answer == LP_FILLS:
             for l in range(K):
                 cen[u, 8 + l] = lam[l]
             cen[u, 8 + K] = 1.0
+        elif answer == LP_MISSES:
+            for i in range(2 * K):
+                cen[u, 10 + K + i] = far[i]
         if answer == NEEDS_LP:
             pend[n_pend, 0] = s
             pend[n_pend, 1] = u
@@ -1147,7 +1196,7 @@ def _game_tableau(C, rho, idx, q, max_pivots, lam, y):  # type: ignore[no-untype
 
 
 @njit(cache=True, nogil=True)
-def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf, lam_best=None):  # type: ignore[no-untyped-def]
+def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf, lam_best=None, y_best=None):  # type: ignore[no-untyped-def]
     """Certified bounds ``lo <= v <= hi`` on ``v = max_{lambda in simplex} min_t (C lambda - rho)_t``,
     the value of Proposition 1's LP as a matrix game (``v >= 0``: the zone is met).
 
@@ -1162,7 +1211,8 @@ def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf, lam_best=No
     when the pivot budget runs out. With ``stop_lo`` / ``stop_hi`` it returns as soon as ``lo
     >= stop_lo`` or ``hi < stop_hi`` (both bounds only tighten from round to round, so that
     decision is final). ``lam_best`` (optional, ``K`` entries) gets the convex combination that
-    meets ``lo``.
+    meets ``lo``, and ``y_best`` (optional, ``m`` entries) the mixed strategy over the rows that
+    proves ``hi`` (weights summing to 1, at most ``K`` of them nonzero).
     """
     m, K = C.shape
     if m == 0:
@@ -1213,7 +1263,12 @@ def game_bounds(C, rho, max_pivots, stop_lo=np.inf, stop_hi=-np.inf, lam_best=No
                 t = idx[i]
                 acc += y[i] * (C[t, l] - rho[t])
             h = max(h, acc / ytot)
-        hi = min(hi, h)
+        if h < hi:
+            hi = h
+            if y_best is not None:
+                y_best[:] = 0.0
+                for i in range(q):
+                    y_best[idx[i]] = y[i] / ytot
         low = np.inf
         for t in range(m):
             acc = 0.0

@@ -370,7 +370,7 @@ class _FingerGrower:
         band = float(tol.lp_certificate) if self.certify else -1.0
         answer, C, rho = inclusion_rows(
             self.W, self.ZA, self.Zr, self.Zf, self.zptr, s, u, float(tol.zone_slack), band,
-            np.empty(self.W.shape[1] + 1),
+            np.empty(self.W.shape[1] + 1), np.empty(2 * self.W.shape[1]),
         )  # fmt: skip
         if answer == MISSES:
             if self.inclusion == "exact":

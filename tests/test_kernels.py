@@ -258,7 +258,9 @@ def test_lp_stage_combinations_are_witnesses(beer_can_r5):
         for s in range(0, len(p.surface.vertices), 7):
             for u in range(g.nz):
                 lam = np.full(K + 1, np.nan)
-                answer, _, _ = inclusion_rows(g.W, g.ZA, g.Zr, g.Zf, g.zptr, s, u, 0.0, 1e-5, lam)
+                answer, _, _ = inclusion_rows(
+                    g.W, g.ZA, g.Zr, g.Zf, g.zptr, s, u, 0.0, 1e-5, lam, np.empty(2 * K)
+                )
                 if answer not in (FILLS, LP_FILLS):
                     continue
                 seen += answer == LP_FILLS
@@ -272,6 +274,52 @@ def test_lp_stage_combinations_are_witnesses(beer_can_r5):
                 if (g.ZA[rows] @ w - g.Zr[rows] > 1e-12).all():
                     assert _combination_fills(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K)
     assert seen > 10
+
+
+def test_lp_stage_farkas_vectors_prove_misses(beer_can_r5):
+    # every Farkas vector inclusion_rows hands back proves its own pair missed; reused on other
+    # points of the finger (as _lp_zone does), it only ever proves pairs whose LP (HiGHS, an
+    # independent solver) is infeasible
+    from scipy.optimize import linprog
+
+    from icr_opt._kernels import LP_MISSES, _farkas_misses, inclusion_rows
+
+    _, p = _beer_can(0.0, beer_can_r5)
+    band = 1e-5
+    proved = reused = 0
+    for f in range(len(p.centers)):
+        g = _FingerGrower(p, f, "exact", None, {})
+        K = g.W.shape[1]
+        pts = list(range(0, len(p.surface.vertices), 11))
+        for u in range(g.nz):
+            cen = zone_table(g.nz, K)
+            for s in pts:
+                lam, far = np.empty(K + 1), np.empty(2 * K)
+                answer, _, _ = inclusion_rows(
+                    g.W, g.ZA, g.Zr, g.Zf, g.zptr, s, u, 0.0, band, lam, far
+                )
+                if answer != LP_MISSES:
+                    continue
+                y = far[K:]
+                assert y.min() >= 0 and abs(y.sum() - 1) < 1e-12 and (y > 0).sum() <= K
+                cen[u, 10 + K :] = far
+                assert _farkas_misses(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K, band)
+                proved += 1
+                break
+            else:
+                continue
+            rows = slice(g.zptr[u], g.zptr[u + 1])
+            for s in pts[::3]:
+                if not _farkas_misses(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K, band):
+                    continue
+                C = g.ZA[rows] @ g.W[s].T  # (T, K): a_t . w_l
+                lp = linprog(
+                    np.zeros(K), A_ub=-C, b_ub=-g.Zr[rows], A_eq=np.ones((1, K)), b_eq=[1.0],
+                    bounds=[(0, None)] * K, method="highs",
+                )  # fmt: skip
+                assert lp.status == 2, (f, u, s)  # infeasible
+                reused += 1
+    assert proved > 5 and reused > 20
 
 
 @pytest.mark.parametrize("r", [0.0, 5.0])
