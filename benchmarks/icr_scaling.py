@@ -29,6 +29,11 @@ NAME = "icr_scaling"
 #: (height shift mm, azimuth shift degrees) of the finger targets; (0, 0) is the built-in grasp
 SHIFTS = [(0.0, 0.0), (8.0, 0.0), (-8.0, 0.0), (0.0, 25.0), (0.0, -25.0)]
 PHASES = ("prepare_s", "hull_s", "zones_s", "regions_s")
+#: A run faster than this is repeated for about :data:`SHORT_BUDGET_S` and its medians kept
+#: (with the median of as many qhull runs as the floor): one run of a few milliseconds, against
+#: qhull's best of one, moved the |G| = 4 ratio by 10-20 %.
+SHORT_S = 0.05
+SHORT_BUDGET_S = 0.3
 
 
 def cup_grasps(n: int) -> list[np.ndarray]:
@@ -48,11 +53,14 @@ def cup_grasps(n: int) -> list[np.ndarray]:
     return out
 
 
-def qhull_floor(W: np.ndarray, repeats: int = 1, options: str | None = None) -> float:
+def qhull_floor(
+    W: np.ndarray, repeats: int = 1, options: str | None = None, stat: str = "best"
+) -> float:
     """qhull alone on the wrench set (the least any hull-based method must spend), with the
     options the pipeline ends up using (``options``, default the profile-free default of
     :data:`icr_opt.hull.QHULL_OPTIONS`), or the retry options after a precision error
-    (:data:`icr_opt.hull.RETRY_OPTIONS`), whose failed attempt is part of the floor too."""
+    (:data:`icr_opt.hull.RETRY_OPTIONS`), whose failed attempt is part of the floor too. The
+    best of ``repeats`` runs, or with ``stat="median"`` their median."""
     from scipy.spatial import ConvexHull, QhullError
 
     from icr_opt.hull import QHULL_OPTIONS, RETRY_OPTIONS
@@ -67,6 +75,8 @@ def qhull_floor(W: np.ndarray, repeats: int = 1, options: str | None = None) -> 
             except QhullError:
                 continue
 
+    if stat == "median":
+        return C.median(C.timed(hull)[1] for _ in range(repeats))
     return C.best_of(repeats, hull)[1]
 
 
@@ -101,6 +111,26 @@ def run(
                 continue
             p = res.prototype
             t = res.timings
+            runs, floor = 1, None
+            if wall < SHORT_S:  # milliseconds (|G| = 4): medians of many runs, not one
+                runs = max(int(SHORT_BUDGET_S / wall), 3)
+                again = [
+                    C.timed(
+                        compute_regions,
+                        surf,
+                        centers,
+                        mu=mu,
+                        alpha=alpha,
+                        patch_radius=r,
+                        inclusion=inclusion,
+                    )  # fmt: skip
+                    for _ in range(runs)
+                ]
+                t = {k: C.median(x[0].timings[k] for x in again) for k in t}
+                wall = C.median(x[1] for x in again)
+                floor = qhull_floor(
+                    p.gws.W, runs, options=p.surface.conventions.qhull, stat="median"
+                )
             row: dict[str, Any] = {
                 "grasp": g,
                 "centers": " ".join(str(int(c)) for c in centers),
@@ -114,7 +144,10 @@ def run(
                 **{k: t[k] for k in PHASES},
                 "total_s": t["total_s"],
                 "wall_s": wall,
-                "qhull_s": qhull_floor(p.gws.W, options=p.surface.conventions.qhull),
+                "qhull_s": floor
+                if floor is not None
+                else qhull_floor(p.gws.W, options=p.surface.conventions.qhull),
+                "runs": runs,
                 "peak_mb": math.nan,
                 "error": "",
             }
@@ -145,6 +178,7 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         for k in ("G", "wrenches", "facets", *PHASES, "total_s", "qhull_s"):
             s[k] = C.median(row[k] for row in sel)
         s["hull_over_qhull"] = s["hull_s"] / s["qhull_s"] if s["qhull_s"] > 0 else math.nan
+        s["total_over_qhull"] = s["total_s"] / s["qhull_s"] if s["qhull_s"] > 0 else math.nan
         s["qhull_share"] = s["qhull_s"] / s["total_s"] if s["total_s"] > 0 else math.nan
         s["peak_mb"] = C.median(row["peak_mb"] for row in sel)
         out.append(s)
@@ -221,6 +255,7 @@ def report(rows: list[dict[str, Any]], command: str, out: Path) -> str:
             ("total_s", "total s", ".3f"),
             ("qhull_s", "qhull floor s", ".3f"),
             ("hull_over_qhull", "hull / qhull", ".2f"),
+            ("total_over_qhull", "total / qhull", ".2f"),
             ("peak_mb", "peak MiB", ".0f"),
         ],
     )
@@ -230,7 +265,9 @@ def report(rows: list[dict[str, Any]], command: str, out: Path) -> str:
     refused = [row for row in rows if row["error"]]
     text = (
         f"Medians over the {n_g} grasps per radius (inclusion `{rows[0]['inclusion']}`, one run "
-        f"each, fingers in threads as by default). Fitted exponents of time ~ \\|G\\|^k: total "
+        f"each, or for runs under {SHORT_S * 1e3:g} ms the medians of about "
+        f"{SHORT_BUDGET_S:g} s of runs and of as many qhull runs; fingers in threads as by "
+        f"default). Fitted exponents of time ~ \\|G\\|^k: total "
         f"{k_total:.2f}, hull {k_hull:.2f}, regions {k_reg:.2f}. Process max RSS "
         f"{C.max_rss_mb():.0f} MiB."
     )

@@ -53,6 +53,12 @@ ICRCPP_S = {
     ("sphere", 0.0): 0.002,
 }
 
+#: Cases faster than this (point contacts, about 2 ms) are repeated for about
+#: :data:`SHORT_BUDGET_S` of ``simple`` runs instead of ``--repeats`` times: their medians
+#: of 5 moved by 20-40 % from run to run.
+SHORT_S = 0.05
+SHORT_BUDGET_S = 0.5
+
 _MEMORY_SCRIPT = """
 import json, sys
 import numpy as np
@@ -130,10 +136,14 @@ def main(argv: list[str] | None = None) -> int:
         t_simple, t_exact, t_floor, t_qx = [], [], [], []
         phases: dict[str, list[float]] = {}
         res = None
-        for _ in range(repeats):
+        n_runs, i = repeats, 0
+        while i < n_runs:
+            i += 1
             t = time.perf_counter()
             res = compute_regions(surf, v["centers"], inclusion="simple", **kw)
             t_simple.append(time.perf_counter() - t)
+            if i == 1 and t_simple[0] < SHORT_S:  # milliseconds: a median of 5 is noise
+                n_runs = max(repeats, int(SHORT_BUDGET_S / t_simple[0]))
             for k, x in res.timings.items():
                 phases.setdefault(k, []).append(x)
             Wg = res.prototype.gws.W
@@ -163,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
             "lps": sum(s.solved for s in ex.stats),
             "regions_match": [list(map(int, r)) for r in res.regions] == v["regions"],
             "icrcpp_s": ICRCPP_S.get((model, v["patch_radius"])),
-            "repeats": repeats,
+            "repeats": n_runs,
         }
         if row["icrcpp_s"]:
             row["vs_icrcpp"] = row["total_s"] / row["icrcpp_s"]
@@ -198,7 +208,12 @@ def main(argv: list[str] | None = None) -> int:
     table = markdown_table(rows, cols)
     path = write_markdown(
         a.out, NAME, "Patch-ICR pipeline against the qhull floor", cmd,
-        [f"Medians of {repeats} in-process warm runs; `exact` on `{lp}`.", table],
+        [
+            f"Medians of {repeats} in-process warm runs (of about {SHORT_BUDGET_S:g} s of "
+            f"`simple` runs for cases under {SHORT_S * 1e3:g} ms: column `repeats` of "
+            f"`{NAME}.json`); `exact` on `{lp}`.",
+            table,
+        ],
     )  # fmt: skip
     print(path.read_text())
     return 0
