@@ -74,7 +74,9 @@ class InclusionStats:
     certified : int
         LPs settled without a solver by the compiled simplex (``certify=True``), each with a
         checked certificate: a convex combination in the zone, or a Farkas vector showing every
-        combination misses it by more than ``tol.lp_certificate``.
+        combination misses it by more than ``tol.lp_certificate`` (in the compiled ``exact``
+        growth the zone's last such vector is tried first, and counts here when it proves a
+        neighbouring point's LP too).
     solve_s : float
         Seconds spent in solver calls.
     by_status : dict

@@ -322,6 +322,41 @@ def test_lp_stage_farkas_vectors_prove_misses(beer_can_r5):
     assert proved > 5 and reused > 20
 
 
+@pytest.mark.parametrize("model", ["RedCup_5k", "beer_can", "sphere"])
+def test_every_pair_the_exact_growth_settles_agrees_with_highs(model):
+    # point contacts: every (point, zone) pair the compiled exact growth cached as LP_FILLS or
+    # LP_MISSES without a solver (the zone's last combination or Farkas vector, the necessary
+    # test, the witnesses, the simplex certificates) against HiGHS on Proposition 1's LP
+    from scipy.optimize import linprog
+
+    from icr_opt._kernels import LP_FILLS, LP_MISSES
+
+    v = _vector(model, 0.0)
+    p = build_prototype(
+        reference_surface(model), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+        patch_radius=0.0, tws_radius=v["tws_radius"],
+    )  # fmt: skip
+    n = 0
+    for f in range(len(p.centers)):
+        g = _FingerGrower(p, f, "exact", "daqp", {})
+        g.grow()
+        K = g.W.shape[1]
+        for s in np.flatnonzero(g.row_of >= 0).tolist():
+            for u in range(g.nz):
+                code = g.code[g.row_of[s], u]
+                if code not in (LP_FILLS, LP_MISSES):
+                    continue
+                rows = slice(g.zptr[u], g.zptr[u + 1])
+                lp = linprog(
+                    np.zeros(K), A_ub=-(g.ZA[rows] @ g.W[s].T), b_ub=-g.Zr[rows],
+                    A_eq=np.ones((1, K)), b_eq=[1.0], bounds=[(0, None)] * K, method="highs",
+                )  # fmt: skip
+                assert lp.status in (0, 2) and (lp.status == 0) == (code == LP_FILLS), (f, s, u)
+                n += 1
+        assert g.stats.solved == 0
+    assert n > 100
+
+
 @pytest.mark.parametrize("r", [0.0, 5.0])
 def test_compiled_exact_growth_equals_the_level_loop(beer_can_r5, r):
     # exact: the compiled growth with its LP stage against the Python level loop with the same
