@@ -804,8 +804,11 @@ def compute_regions(
         meets every facet (the contract's test, no tolerance), *not filled* when its Farkas
         vector shows every combination missing some facet by more than
         ``tol.lp_certificate`` (1e-5, ten times DAQP's and Gurobi's feasibility tolerance).
-        Only the closer calls reach ``solver``; ``stats[f].certified`` counts the others.
-        On the reference models every settled LP agrees with DAQP (2,727 LPs compared).
+        A zone's last Farkas vector is tried first on the next point (it proves a neighbour's
+        LP too, more often than not). Only the closer calls reach ``solver``;
+        ``stats[f].certified`` counts the others. On the reference models every settled LP
+        agrees with DAQP (2,727 LPs compared) and with HiGHS (4,728 pairs of the compiled
+        ``exact`` growth, Farkas vectors reused).
         ``False`` sends every LP to ``solver``, for comparing backends.
     """
     if alpha is None and tws_radius is None and task is None:

@@ -99,8 +99,8 @@ def compute_search_zones(
     else:
         pptr = np.zeros(len(patches) + 1, dtype=np.int64)
         pptr[1:] = np.cumsum([len(p) for p in patches])
-        pidx = np.concatenate([np.asarray(p, dtype=np.int64).ravel() for p in patches] or [[]])
-        pidx = pidx.astype(np.int64, copy=False)
+        parts = [np.asarray(p, dtype=np.int64).ravel() for p in patches]
+        pidx = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
     indptr, indices = zone_fingers(pts.astype(np.int64, copy=False), pptr, pidx)
     fingers = csr(np.ones(len(indices), bool), indices, indptr, (len(pptr) - 1, len(gws.vertices)))
     return SearchZones(gws.A, rho, pts, gws.edge_of[gws.vertices], fingers, gws)
