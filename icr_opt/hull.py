@@ -18,6 +18,7 @@ import scipy.sparse as sp
 from scipy.spatial import ConvexHull, QhullError
 
 from ._sparse import csr
+from .exceptions import InputError
 from .tolerances import tol
 
 __all__ = ["WrenchSpace", "compute_wrench_space", "affine_rank", "linear_rank"]
@@ -241,8 +242,23 @@ def compute_wrench_space(
     certified compiled Quickhull first (the same facets, or a refusal and then qhull). It pays
     only on sets in general position: :func:`icr_opt.grasp.grasp_spaces` asks for it when the
     contact model gives them (a refusal costs about a third of qhull's time, and the kernel's
-    first compilation on a machine about 10 s)."""
-    W = np.asarray(W, dtype=float).reshape(-1, 6)
+    first compilation on a machine about 10 s).
+
+    Raises
+    ------
+    InputError
+        ``W`` is not an ``(m, 6)`` array of real numbers, or holds NaN or infinite entries.
+    """
+    try:
+        W = np.asarray(W, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("wrenches must be real numbers, an (m, 6) array") from None
+    if W.size == 0:
+        W = W.reshape(0, 6)
+    if W.ndim != 2 or W.shape[1] != 6:
+        raise InputError(f"wrenches must be an (m, 6) array, not shape {W.shape}")
+    if not np.isfinite(W).all():
+        raise InputError("the wrench set holds NaN or infinite entries")
     m = len(W)
     point_of = np.zeros(m, np.int64) if point_of is None else np.asarray(point_of, np.int64)
     edge_of = np.arange(m, dtype=np.int64) if edge_of is None else np.asarray(edge_of, np.int64)

@@ -140,3 +140,23 @@ def test_check_indices_still_refuses(box_surface, bad):
 
     with pytest.raises(InputError):
         box_surface.check_indices(bad)
+
+
+@pytest.mark.parametrize(
+    "W",
+    [
+        np.full((10, 6), np.nan),
+        np.vstack([np.eye(6), -np.eye(6), [[np.inf, 0, 0, 0, 0, 0]]]),
+        np.zeros((6, 5)),
+        np.zeros((2, 7, 6)),
+        [["a"] * 6] * 8,
+    ],
+    ids=["nan", "inf", "rows-of-five", "three-axes", "strings"],
+)
+def test_wrench_space_refuses_bad_wrenches(W):
+    # an icr_opt error, not numpy's LinAlgError from the rank test
+    from icr_opt.exceptions import InputError
+    from icr_opt.hull import compute_wrench_space
+
+    with pytest.raises(InputError):
+        compute_wrench_space(W)
