@@ -903,7 +903,7 @@ def _farkas_misses(W, ZA, Zr, zptr, s, u, cen, K, band):  # type: ignore[no-unty
     ``y_i`` (summing to 1) on rows ``t_i``, ``max_l sum_i y_i (a_t_i . w_l - rho_t_i) < -band``
     bounds ``sum_i y_i (a_t_i . x - rho_t_i)`` for every combination ``x``, so some facet is
     missed by more than ``band``: the test of :func:`game_bounds`'s ``hi``, on at most ``K``
-    rows. A neighbour's certificate usually serves."""
+    rows (a neighbouring point's certificate often serves)."""
     tot = 0.0
     for i in range(K):
         tot += cen[u, 10 + 2 * K + i]

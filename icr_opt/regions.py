@@ -804,8 +804,8 @@ def compute_regions(
         meets every facet (the contract's test, no tolerance), *not filled* when its Farkas
         vector shows every combination missing some facet by more than
         ``tol.lp_certificate`` (1e-5, ten times DAQP's and Gurobi's feasibility tolerance).
-        A zone's last Farkas vector is tried first on the next point (it proves a neighbour's
-        LP too, more often than not). Only the closer calls reach ``solver``;
+        A zone's last Farkas vector is tried first on the next point (on beer_can's point
+        contacts it settles 91 of the 252 misses). Only the closer calls reach ``solver``;
         ``stats[f].certified`` counts the others. On the reference models every settled LP
         agrees with DAQP (2,727 LPs compared) and with HiGHS (4,728 pairs of the compiled
         ``exact`` growth, Farkas vectors reused).
