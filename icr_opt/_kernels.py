@@ -687,6 +687,29 @@ def finger_zones_gather(vptr, vrows, by_room, zsel, RA, Rr, with_facets):  # typ
 
 
 @njit(cache=True, nogil=True)
+def finger_state(S, nz, K, n_zone_rows):  # type: ignore[no-untyped-def]
+    """A finger's growth state, allocated in one call (each numpy call from Python costs
+    microseconds): ``row_of`` (all -1), the empty cache ``code``, ``witness`` (-1),
+    ``order`` (0..nz-1), ``mark``, the two counters of :func:`test_candidates`, the zone table
+    ``cen`` (:func:`zone_table`), ``suf`` and the BFS arrays ``visited``, ``region``,
+    ``level``, ``st`` and ``counts`` of :func:`grow`."""
+    row_of = np.full(S, -1, dtype=np.int64)
+    code = np.zeros((0, nz), dtype=np.int8)
+    witness = np.full(nz, -1, dtype=np.int64)
+    order = np.arange(nz)
+    mark = np.zeros(S, dtype=np.int64)
+    tested = np.zeros(2, dtype=np.int64)
+    cen = np.zeros((nz, 10 + 3 * K), dtype=np.float64)
+    suf = np.empty(n_zone_rows, dtype=np.float64)
+    visited = np.zeros(S, dtype=np.bool_)
+    region = np.empty(S, dtype=np.int64)
+    level = np.empty(S, dtype=np.int64)
+    st = np.zeros(5, dtype=np.int64)
+    counts = np.zeros(6, dtype=np.int64)
+    return row_of, code, witness, order, mark, tested, cen, suf, visited, region, level, st, counts
+
+
+@njit(cache=True, nogil=True)
 def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam_out, far_out):  # type: ignore[no-untyped-def]
     """Proposition 1 for point ``s`` and finger zone ``u``, as far as it goes without a solver.
 
@@ -1105,6 +1128,39 @@ def grow(  # type: ignore[no-untyped-def]
         if report and nl > 0:  # the caller reports progress, then calls again
             return LEVEL, code, n_rows, np.empty((0, 2), dtype=np.int64)
     return DONE, code, n_rows, np.empty((0, 2), dtype=np.int64)
+
+
+@njit(cache=True, nogil=True)
+def grow_simple(  # type: ignore[no-untyped-def]
+    indptr, indices, data, V, valid, start, r, edge, W, slack, band, zsel, nv, deg, by_room,
+    rptr, ridx, RA, Rr, vptr, vrows, gather,
+):  # fmt: skip
+    """Algorithm 1 for one finger with the ``simple`` test, its set-up included, in one call
+    that holds no GIL: the finger's zones from the shared room order (by gathering through
+    ``vptr, vrows`` with ``gather``, else by :func:`finger_zones`'s scan), its state
+    (:func:`finger_state`) and :func:`grow` to the end. The same region and counts as the
+    resumable calls of :meth:`icr_opt.regions._FingerGrower.grow` (``simple`` never needs a
+    solver), without the microseconds each numpy call from Python costs. Zone ``u`` is that of
+    hull vertex ``zsel[u]`` (``nv`` hull vertices, ``deg`` the zones' facet counts). Returns
+    ``(region, tested, counts)``: the region ascending, the points tested and
+    :func:`grow`'s ``counts``."""
+    nz = len(zsel)
+    if gather:
+        zptr, ZA, Zr, Zf = finger_zones_gather(vptr, vrows, by_room, zsel, RA, Rr, False)
+    else:
+        zone_local = np.full(nv, -1, dtype=np.int64)
+        for u in range(nz):
+            zone_local[zsel[u]] = u
+        zptr, ZA, Zr, Zf = finger_zones(rptr, ridx, by_room, zone_local, deg, RA, Rr, False)
+    row_of, code, witness, order, mark, _, cen, suf, visited, region, level, st, counts = (
+        finger_state(len(indptr) - 1, nz, W.shape[1], len(Zr))
+    )
+    grow(
+        indptr, indices, data, V, valid, start, r, edge, W, ZA, Zr, Zf, zptr, slack, SIMPLE,
+        band, code, row_of, 0, witness, order, counts, cen, suf, visited, region, level, mark,
+        st, False,
+    )  # fmt: skip
+    return np.sort(region[: st[0]]), st[2], counts
 
 
 @njit(cache=True, nogil=True)

@@ -76,22 +76,36 @@ def _get_pool(workers: int) -> ThreadPoolExecutor:
         return _pool
 
 
-def thread_map(fn: Callable[[Any], T], items: Iterable[Any], workers: int) -> list[T]:
+def thread_map(
+    fn: Callable[[Any], T],
+    items: Iterable[Any],
+    workers: int,
+    before: Callable[[], Any] | None = None,
+) -> list[T]:
     """``[fn(x) for x in items]`` on ``workers`` threads: the caller and ``workers - 1`` threads
     of the shared pool, each bound to its own CPU while it runs and taking the next item when
     it is done with one. The first failing item's exception is raised (after the others have
-    stopped); no item starts after a failure."""
+    stopped); no item starts after a failure.
+
+    ``before()``, when given, runs in the caller once the pool's threads are woken and before
+    any item starts (the set-up every item shares: waking a thread takes about as long as a
+    small one). If it raises, no item runs and its exception is raised."""
     todo = list(items)
     n = min(workers, len(todo))
     if n <= 1:
+        if before is not None:
+            before()
         return [fn(x) for x in todo]
     results: list[Any] = [None] * len(todo)
     errors: list[tuple[int, BaseException]] = []
     state = [0]
     lock = threading.Lock()
 
+    ready = threading.Event()
+
     def work(k: int) -> None:
         with bound_to(k):
+            ready.wait()
             while True:
                 with lock:
                     i = state[0]
@@ -107,6 +121,12 @@ def thread_map(fn: Callable[[Any], T], items: Iterable[Any], workers: int) -> li
 
     pool = _get_pool(n - 1)
     futures = [pool.submit(work, k) for k in range(1, n)]
+    try:
+        if before is not None:
+            before()
+    except BaseException as e:  # noqa: BLE001 - re-raised once the threads have stopped
+        errors.append((-1, e))
+    ready.set()
     work(0)
     for f in futures:
         f.result()

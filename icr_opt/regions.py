@@ -63,6 +63,13 @@ PARALLEL_FACETS = 0
 #: beer_can r = 10 and from 104 to 133 ms on RedCup r = 0.01 (235,383 facets, 13 MB of rows).
 GATHER_FACETS = 80_000
 
+#: On hulls up to this many facets a ``simple`` growth without a progress callback runs each
+#: finger's set-up and growth in one compiled call (:func:`icr_opt._kernels.grow_simple`):
+#: the Python set-up of a finger (some fifteen numpy calls) took 100-120 us, as long as a
+#: small finger's whole growth. The room order is then kept until every finger is done (on
+#: larger hulls the last finger to set up frees it, for the peak memory).
+FUSED_FACETS = 16_384
+
 #: ``progress(finger, visited, region_size, done)``; called from worker threads.
 ProgressFn = Callable[[int, int, int, bool], None]
 
@@ -482,10 +489,7 @@ class _FingerGrower:
 
         surf = self.p.surface
         indptr, indices, data, V = _graph_arrays(surf)
-        edge = self.p.patch_metric == "edge"
-        r = float(self.p.patch_radius)
-        if edge:  # the tolerance of compute_patches
-            r *= 1.0 + tol.patch_relative
+        r, edge = _growth_radius(self.p)
         exact = self.inclusion == "exact"
         mode = LP_INLINE if exact else SIMPLE
         band = float(tol.lp_certificate)
@@ -565,6 +569,43 @@ class _FingerGrower:
         nb = np.unique(nb[~visited[nb]]).astype(np.int64)
         visited[nb] = True
         return nb
+
+
+def _growth_radius(proto: Prototype) -> tuple[float, bool]:
+    """The patch radius the compiled growth uses, and whether its metric is the edge one (whose
+    radius gets the relative tolerance of :func:`icr_opt.contact.compute_patches`)."""
+    edge = proto.patch_metric == "edge"
+    r = float(proto.patch_radius)
+    if edge:
+        r *= 1.0 + tol.patch_relative
+    return r, edge
+
+
+def _grow_simple(proto: Prototype, f: int) -> tuple[np.ndarray, int, InclusionStats]:
+    """Finger ``f``'s ``simple`` region in one compiled call (:data:`FUSED_FACETS`): the same
+    region, points tested and stats as :meth:`_FingerGrower.grow`."""
+    from ._kernels import grow_simple
+
+    surf = proto.surface
+    indptr, indices, data, V = _graph_arrays(surf)
+    r, edge = _growth_radius(proto)
+    zsel = np.ascontiguousarray(proto.zones.of_finger(f), dtype=np.int64)
+    room = proto.room_order()
+    gather = len(room) == 6
+    if gather:  # the vertices' rows; no degrees needed
+        vptr, vrows, deg = room[4], room[5], np.zeros(0, dtype=np.int64)
+    else:  # the facet scan, with the zones' degrees; no vertex rows
+        vptr, vrows = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int32)
+        deg = proto.zones.degrees()[zsel]
+    region, tested, counts = grow_simple(
+        indptr, indices, data, V, surf.valid, int(proto.centers[f]), r, edge,
+        np.ascontiguousarray(proto.W, dtype=np.float64), float(tol.zone_slack),
+        float(tol.lp_certificate), zsel, len(proto.gws.vertices), deg, proto.facets_by_room(),
+        room[0], room[1], room[2], room[3], vptr, vrows, gather,
+    )  # fmt: skip
+    c = counts.tolist()
+    stats = InclusionStats(simple=c[2], necessary=c[3], witnessed=c[4], certified=c[5])
+    return region, int(tested), stats
 
 
 def _graph_arrays(surface: Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -733,17 +774,29 @@ def grow_regions(
         g.release()  # the finger's copy of its zones is not needed after its growth
         return g, out
 
+    def run_fused(f: int) -> tuple[np.ndarray, int, InclusionStats]:
+        return _grow_simple(proto, f)
+
     cpus = usable_cpus()
     if parallel is None:  # see PARALLEL_FACETS
         parallel = cpus > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
+    fused = inclusion == "simple" and progress is None and proto.gws.n_facets <= FUSED_FACETS
     t = time.perf_counter()
-    proto.room_order()  # shared by the fingers: once, before any thread starts
-    if parallel:  # each thread also sets up its finger's zones (compiled, without the GIL)
-        out = thread_map(run, range(F), workers=max(min(F, cpus), 1))
+    # shared by the fingers: built once, by the caller while the pool's thread wakes up
+    prepare = proto.room_order
+    if fused:
+        work: Callable[[int], Any] = run_fused
     else:
-        out = [run(f) for f in range(F)]
+        work = run
+    if parallel:  # each thread also sets up its finger's zones (compiled, without the GIL)
+        out = thread_map(work, range(F), workers=max(min(F, cpus), 1), before=prepare)
+    else:
+        prepare()
+        out = [work(f) for f in range(F)]
     proto.drop_room_order()
     dt = time.perf_counter() - t
+    if fused:
+        return [o[0] for o in out], [o[1] for o in out], [o[2] for o in out], dt
     return [o[1][0] for o in out], [o[1][1] for o in out], [o[0].stats for o in out], dt
 
 

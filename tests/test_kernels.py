@@ -112,6 +112,44 @@ def test_compiled_growth_equals_the_level_loop(beer_can_r5, r):
         assert a.stats.simple == b.stats.simple
 
 
+@pytest.mark.parametrize("r", [0.0, 5.0])
+@pytest.mark.parametrize("gather", [True, False])
+def test_one_call_simple_growth_equals_the_resumable_one(beer_can_r5, r, gather, monkeypatch):
+    # _kernels.grow_simple (set-up and growth in one compiled call, used on small hulls) against
+    # _FingerGrower.grow: the same regions, points tested and stats, from either zone set-up
+    import icr_opt.regions as R
+
+    v, p = _beer_can(r, beer_can_r5)
+    monkeypatch.setattr(R, "GATHER_FACETS", 10**9 if gather else 0)
+    p.drop_room_order()
+    assert len(p.room_order()) == (6 if gather else 4)
+    for f in range(len(p.centers)):
+        g = _FingerGrower(p, f, "simple", None, {})
+        region, tested = g.grow()
+        got, got_tested, stats = R._grow_simple(p, f)
+        assert got.tolist() == region.tolist() == v["regions"][f]
+        assert got_tested == tested and stats == g.stats
+    p.drop_room_order()
+
+
+def test_one_call_simple_growth_runs_on_small_hulls_only(beer_can_r5, monkeypatch):
+    # grow_regions takes the one-call path on hulls up to FUSED_FACETS facets for simple
+    # without a progress callback, and gives the same regions and stats either way
+    import icr_opt.regions as R
+
+    v, p = _beer_can(0.0, beer_can_r5)
+    calls = []
+    real = R._grow_simple
+    monkeypatch.setattr(R, "_grow_simple", lambda p, f: calls.append(f) or real(p, f))
+    fused = R.grow_regions(p, "simple")
+    assert sorted(calls) == [0, 1, 2, 3]
+    monkeypatch.setattr(R, "FUSED_FACETS", 0)
+    plain = R.grow_regions(p, "simple")
+    assert len(calls) == 4
+    assert [r.tolist() for r in fused[0]] == [r.tolist() for r in plain[0]] == v["regions"]
+    assert fused[1] == plain[1] and fused[2] == plain[2]
+
+
 def test_zone_centres_decide_as_full_scans(beer_can_r5):
     # after a growth the zones have centres (eval_pair stops a scan early when the centre's
     # margins prove the remaining rows met); a fresh scan of every row agrees on every pair
@@ -146,9 +184,10 @@ def test_compiled_edge_patches_equal_scipy_dijkstra():
 def test_compiled_growth_equals_the_level_loop_edge_metric():
     from icr_opt.datasets import load_surface
     from icr_opt.objects import prototype_grasp
+    from icr_opt.regions import _grow_simple
 
     s = load_surface("builtin:cup")
-    for r in (0.0, 6.0):
+    for r in (0.0, 1.0, 6.0):
         p = build_prototype(s, prototype_grasp("cup"), mu=1.0, alpha=0.56, patch_radius=r)
         for f in range(len(p.centers)):
             a = _FingerGrower(p, f, "simple", None, {})
@@ -156,6 +195,9 @@ def test_compiled_growth_equals_the_level_loop_edge_metric():
             ra, na = a.grow()
             rb, nb = b._grow_levels(None, 256)
             assert ra.tolist() == rb.tolist() and na == nb, (r, f)
+            rc, nc, stats = _grow_simple(p, f)  # the one-call growth of small hulls
+            assert rc.tolist() == ra.tolist() and nc == na and stats == a.stats, (r, f)
+        p.drop_room_order()
 
 
 # --- the compiled LP (game_bounds) and the compiled exact growth -------------------------------

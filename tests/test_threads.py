@@ -41,6 +41,41 @@ def test_an_error_in_a_task_reaches_the_caller_and_the_pool_still_works() -> Non
 
 
 @pytest.mark.skipif(not LINUX_AFFINITY, reason="needs sched_setaffinity")
+def test_before_runs_once_in_the_caller_before_any_item() -> None:
+    main = threading.get_ident()
+    done: list[int] = []
+
+    def before() -> None:
+        assert threading.get_ident() == main and not started
+        done.append(1)
+
+    started: list[int] = []
+
+    def task(x: int) -> int:
+        assert done == [1]
+        started.append(x)
+        return x + 1
+
+    assert _threads.thread_map(task, range(6), workers=2, before=before) == list(range(1, 7))
+    assert done == [1] and sorted(started) == list(range(6))
+    done.clear()
+    started.clear()
+    assert _threads.thread_map(task, [3], workers=2, before=before) == [4]  # no thread
+    assert done == [1]
+
+
+def test_a_failing_before_stops_every_item_and_reaches_the_caller() -> None:
+    ran: list[int] = []
+
+    def before() -> None:
+        raise RuntimeError("set-up failed")
+
+    with pytest.raises(RuntimeError, match="set-up failed"):
+        _threads.thread_map(ran.append, range(5), workers=2, before=before)
+    assert ran == []
+    assert _threads.thread_map(lambda x: 2 * x, range(3), workers=2) == [0, 2, 4]
+
+
 def test_workers_are_bound_to_distinct_cpus_only_while_they_run() -> None:
     allowed = os.sched_getaffinity(0)
     if len(allowed) < 2:
