@@ -1131,36 +1131,47 @@ def grow(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def grow_simple(  # type: ignore[no-untyped-def]
-    indptr, indices, data, V, valid, start, r, edge, W, slack, band, zsel, nv, deg, by_room,
-    rptr, ridx, RA, Rr, vptr, vrows, gather,
+def grow_once(  # type: ignore[no-untyped-def]
+    indptr, indices, data, V, valid, start, r, edge, W, slack, mode, band, zsel, nv, deg,
+    by_room, rptr, ridx, RA, Rr, vptr, vrows, gather,
 ):  # fmt: skip
-    """Algorithm 1 for one finger with the ``simple`` test, its set-up included, in one call
-    that holds no GIL: the finger's zones from the shared room order (by gathering through
-    ``vptr, vrows`` with ``gather``, else by :func:`finger_zones`'s scan), its state
-    (:func:`finger_state`) and :func:`grow` to the end. The same region and counts as the
-    resumable calls of :meth:`icr_opt.regions._FingerGrower.grow` (``simple`` never needs a
-    solver), without the microseconds each numpy call from Python costs. Zone ``u`` is that of
-    hull vertex ``zsel[u]`` (``nv`` hull vertices, ``deg`` the zones' facet counts). Returns
-    ``(region, tested, counts)``: the region ascending, the points tested and
-    :func:`grow`'s ``counts``."""
+    """Algorithm 1 for one finger, its set-up included, in one call that holds no GIL: the
+    finger's zones from the shared room order (by gathering through ``vptr, vrows`` with
+    ``gather``, else by :func:`finger_zones`'s scan), its state (:func:`finger_state`) and
+    :func:`grow` in ``mode`` ``SIMPLE`` or ``LP_INLINE`` (``exact``, every LP the compiled
+    simplex settles). The same region and counts as the resumable calls of
+    :meth:`icr_opt.regions._FingerGrower.grow`, without the microseconds each numpy call from
+    Python costs. Zone ``u`` is that of hull vertex ``zsel[u]`` (``nv`` hull vertices,
+    ``deg`` the zones' facet counts for the scan).
+
+    Returns ``(status, region, tested, counts, necessary)``: :func:`grow`'s status, the region
+    ascending, the points tested, :func:`grow`'s ``counts`` and the pairs the necessary test
+    decided. ``status`` is ``PENDING`` when some LP needs a solver (never for ``SIMPLE``):
+    the call then stops there, and the caller grows the finger the resumable way instead."""
     nz = len(zsel)
+    with_facets = mode != SIMPLE
     if gather:
-        zptr, ZA, Zr, Zf = finger_zones_gather(vptr, vrows, by_room, zsel, RA, Rr, False)
+        zptr, ZA, Zr, Zf = finger_zones_gather(vptr, vrows, by_room, zsel, RA, Rr, with_facets)
     else:
         zone_local = np.full(nv, -1, dtype=np.int64)
         for u in range(nz):
             zone_local[zsel[u]] = u
-        zptr, ZA, Zr, Zf = finger_zones(rptr, ridx, by_room, zone_local, deg, RA, Rr, False)
+        zptr, ZA, Zr, Zf = finger_zones(rptr, ridx, by_room, zone_local, deg, RA, Rr, with_facets)
     row_of, code, witness, order, mark, _, cen, suf, visited, region, level, st, counts = (
         finger_state(len(indptr) - 1, nz, W.shape[1], len(Zr))
     )
-    grow(
-        indptr, indices, data, V, valid, start, r, edge, W, ZA, Zr, Zf, zptr, slack, SIMPLE,
+    status, code, n_rows, _ = grow(
+        indptr, indices, data, V, valid, start, r, edge, W, ZA, Zr, Zf, zptr, slack, mode,
         band, code, row_of, 0, witness, order, counts, cen, suf, visited, region, level, mark,
         st, False,
     )  # fmt: skip
-    return np.sort(region[: st[0]]), st[2], counts
+    necessary = 0
+    if mode != SIMPLE:
+        for i in range(n_rows):
+            for u in range(nz):
+                if code[i, u] == MISSES:
+                    necessary += 1
+    return status, np.sort(region[: st[0]]), st[2], counts, necessary
 
 
 @njit(cache=True, nogil=True)

@@ -63,11 +63,13 @@ PARALLEL_FACETS = 0
 #: beer_can r = 10 and from 104 to 133 ms on RedCup r = 0.01 (235,383 facets, 13 MB of rows).
 GATHER_FACETS = 80_000
 
-#: On hulls up to this many facets a ``simple`` growth without a progress callback runs each
-#: finger's set-up and growth in one compiled call (:func:`icr_opt._kernels.grow_simple`):
-#: the Python set-up of a finger (some fifteen numpy calls) took 100-120 us, as long as a
-#: small finger's whole growth. The room order is then kept until every finger is done (on
-#: larger hulls the last finger to set up frees it, for the peak memory).
+#: On hulls up to this many facets a ``simple`` or certified ``exact`` growth without a
+#: progress callback runs each finger's set-up and growth in one compiled call
+#: (:func:`icr_opt._kernels.grow_once`): the Python set-up of a finger (some fifteen numpy
+#: calls) took 100-120 us, as long as a small finger's whole growth. The room order is then
+#: kept until every finger is done (on larger hulls the last finger to set up frees it, for
+#: the peak memory). An ``exact`` finger with an LP for the solver is grown again the
+#: resumable way (none of the point-contact references has one).
 FUSED_FACETS = 16_384
 
 #: ``progress(finger, visited, region_size, done)``; called from worker threads.
@@ -581,10 +583,14 @@ def _growth_radius(proto: Prototype) -> tuple[float, bool]:
     return r, edge
 
 
-def _grow_simple(proto: Prototype, f: int) -> tuple[np.ndarray, int, InclusionStats]:
-    """Finger ``f``'s ``simple`` region in one compiled call (:data:`FUSED_FACETS`): the same
-    region, points tested and stats as :meth:`_FingerGrower.grow`."""
-    from ._kernels import grow_simple
+def _grow_once(
+    proto: Prototype, f: int, inclusion: str
+) -> tuple[np.ndarray, int, InclusionStats] | None:
+    """Finger ``f``'s region in one compiled call (:data:`FUSED_FACETS`,
+    :func:`icr_opt._kernels.grow_once`) for ``simple`` or ``exact`` (certified): the same
+    region, points tested and stats as :meth:`_FingerGrower.grow`, or None when some LP needs
+    a solver (``exact`` only), which the caller then runs the resumable way."""
+    from ._kernels import DONE, LP_INLINE, SIMPLE, grow_once
 
     surf = proto.surface
     indptr, indices, data, V = _graph_arrays(surf)
@@ -597,14 +603,19 @@ def _grow_simple(proto: Prototype, f: int) -> tuple[np.ndarray, int, InclusionSt
     else:  # the facet scan, with the zones' degrees; no vertex rows
         vptr, vrows = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int32)
         deg = proto.zones.degrees()[zsel]
-    region, tested, counts = grow_simple(
+    mode = SIMPLE if inclusion == "simple" else LP_INLINE
+    status, region, tested, counts, necessary = grow_once(
         indptr, indices, data, V, surf.valid, int(proto.centers[f]), r, edge,
-        np.ascontiguousarray(proto.W, dtype=np.float64), float(tol.zone_slack),
+        np.ascontiguousarray(proto.W, dtype=np.float64), float(tol.zone_slack), mode,
         float(tol.lp_certificate), zsel, len(proto.gws.vertices), deg, proto.facets_by_room(),
         room[0], room[1], room[2], room[3], vptr, vrows, gather,
     )  # fmt: skip
+    if status != DONE:
+        return None
     c = counts.tolist()
-    stats = InclusionStats(simple=c[2], necessary=c[3], witnessed=c[4], certified=c[5])
+    stats = InclusionStats(
+        simple=c[2], necessary=c[3] + int(necessary), witnessed=c[4], certified=c[5]
+    )
     return region, int(tested), stats
 
 
@@ -775,12 +786,20 @@ def grow_regions(
         return g, out
 
     def run_fused(f: int) -> tuple[np.ndarray, int, InclusionStats]:
-        return _grow_simple(proto, f)
+        out = _grow_once(proto, f, inclusion)
+        if out is None:  # an LP needs the solver: the resumable growth, from the start
+            g, (region, tested) = run(f)
+            return region, tested, g.stats
+        return out
 
     cpus = usable_cpus()
     if parallel is None:  # see PARALLEL_FACETS
         parallel = cpus > 1 and F > 1 and proto.gws.n_facets >= PARALLEL_FACETS
-    fused = inclusion == "simple" and progress is None and proto.gws.n_facets <= FUSED_FACETS
+    fused = (
+        (inclusion == "simple" or (inclusion == "exact" and certify))
+        and progress is None
+        and proto.gws.n_facets <= FUSED_FACETS
+    )
     t = time.perf_counter()
     # shared by the fingers: built once, by the caller while the pool's thread wakes up
     prepare = proto.room_order

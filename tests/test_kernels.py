@@ -114,8 +114,9 @@ def test_compiled_growth_equals_the_level_loop(beer_can_r5, r):
 
 @pytest.mark.parametrize("r", [0.0, 5.0])
 @pytest.mark.parametrize("gather", [True, False])
-def test_one_call_simple_growth_equals_the_resumable_one(beer_can_r5, r, gather, monkeypatch):
-    # _kernels.grow_simple (set-up and growth in one compiled call, used on small hulls) against
+@pytest.mark.parametrize("inclusion", ["simple", "exact"])
+def test_one_call_growth_equals_the_resumable_one(beer_can_r5, r, gather, inclusion, monkeypatch):
+    # _kernels.grow_once (set-up and growth in one compiled call, used on small hulls) against
     # _FingerGrower.grow: the same regions, points tested and stats, from either zone set-up
     import icr_opt.regions as R
 
@@ -124,30 +125,62 @@ def test_one_call_simple_growth_equals_the_resumable_one(beer_can_r5, r, gather,
     p.drop_room_order()
     assert len(p.room_order()) == (6 if gather else 4)
     for f in range(len(p.centers)):
-        g = _FingerGrower(p, f, "simple", None, {})
+        g = _FingerGrower(p, f, inclusion, "daqp", {})
         region, tested = g.grow()
-        got, got_tested, stats = R._grow_simple(p, f)
-        assert got.tolist() == region.tolist() == v["regions"][f]
+        out = R._grow_once(p, f, inclusion)
+        if out is None:  # an LP for the solver: the caller grows it the resumable way
+            assert inclusion == "exact" and g.stats.solved > 0
+            continue
+        got, got_tested, stats = out
+        assert got.tolist() == region.tolist()
+        if inclusion == "simple":
+            assert got.tolist() == v["regions"][f]
         assert got_tested == tested and stats == g.stats
     p.drop_room_order()
 
 
-def test_one_call_simple_growth_runs_on_small_hulls_only(beer_can_r5, monkeypatch):
-    # grow_regions takes the one-call path on hulls up to FUSED_FACETS facets for simple
-    # without a progress callback, and gives the same regions and stats either way
+@pytest.mark.parametrize("inclusion", ["simple", "exact"])
+def test_one_call_growth_runs_on_small_hulls_only(beer_can_r5, inclusion, monkeypatch):
+    # grow_regions takes the one-call path on hulls up to FUSED_FACETS facets without a
+    # progress callback, and gives the same regions and stats either way
     import icr_opt.regions as R
 
     v, p = _beer_can(0.0, beer_can_r5)
     calls = []
-    real = R._grow_simple
-    monkeypatch.setattr(R, "_grow_simple", lambda p, f: calls.append(f) or real(p, f))
-    fused = R.grow_regions(p, "simple")
+    real = R._grow_once
+    monkeypatch.setattr(R, "_grow_once", lambda p, f, inc: calls.append(f) or real(p, f, inc))
+    fused = R.grow_regions(p, inclusion, solver="daqp")
     assert sorted(calls) == [0, 1, 2, 3]
     monkeypatch.setattr(R, "FUSED_FACETS", 0)
-    plain = R.grow_regions(p, "simple")
+    plain = R.grow_regions(p, inclusion, solver="daqp")
     assert len(calls) == 4
-    assert [r.tolist() for r in fused[0]] == [r.tolist() for r in plain[0]] == v["regions"]
+    assert [r.tolist() for r in fused[0]] == [r.tolist() for r in plain[0]]
+    if inclusion == "simple":
+        assert [r.tolist() for r in fused[0]] == v["regions"]
     assert fused[1] == plain[1] and fused[2] == plain[2]
+    R.grow_regions(p, inclusion, solver="daqp", certify=False)  # the solver for every LP
+    assert len(calls) == 4
+
+
+def test_one_call_exact_growth_hands_solver_pairs_back(beer_can_r5, monkeypatch):
+    # an exact finger whose LP the compiled simplex cannot settle: grow_once says so (None)
+    # and grow_regions grows that finger the resumable way, with the same regions
+    import dataclasses
+
+    import icr_opt.regions as R
+
+    _, p = _beer_can(0.0, beer_can_r5)
+    want = R.grow_regions(p, "exact", solver="daqp", parallel=False)
+    monkeypatch.setattr(R, "FUSED_FACETS", 0)
+    plain = R.grow_regions(p, "exact", solver="daqp", parallel=False)
+    monkeypatch.setattr(R, "FUSED_FACETS", 16_384)
+    # a band so wide that no Farkas vector proves a miss: those LPs go to DAQP
+    monkeypatch.setattr(R, "tol", dataclasses.replace(R.tol, lp_certificate=1e6))
+    assert R._grow_once(p, 0, "exact") is None
+    got = R.grow_regions(p, "exact", solver="daqp", parallel=False)
+    assert [r.tolist() for r in got[0]] == [r.tolist() for r in want[0]]
+    assert sum(s.solved for s in got[2]) > 0
+    assert [r.tolist() for r in plain[0]] == [r.tolist() for r in want[0]]
 
 
 def test_zone_centres_decide_as_full_scans(beer_can_r5):
@@ -184,7 +217,7 @@ def test_compiled_edge_patches_equal_scipy_dijkstra():
 def test_compiled_growth_equals_the_level_loop_edge_metric():
     from icr_opt.datasets import load_surface
     from icr_opt.objects import prototype_grasp
-    from icr_opt.regions import _grow_simple
+    from icr_opt.regions import _grow_once
 
     s = load_surface("builtin:cup")
     for r in (0.0, 1.0, 6.0):
@@ -195,7 +228,7 @@ def test_compiled_growth_equals_the_level_loop_edge_metric():
             ra, na = a.grow()
             rb, nb = b._grow_levels(None, 256)
             assert ra.tolist() == rb.tolist() and na == nb, (r, f)
-            rc, nc, stats = _grow_simple(p, f)  # the one-call growth of small hulls
+            rc, nc, stats = _grow_once(p, f, "simple")  # the one-call growth of small hulls
             assert rc.tolist() == ra.tolist() and nc == na and stats == a.stats, (r, f)
         p.drop_room_order()
 
