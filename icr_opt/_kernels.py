@@ -801,6 +801,24 @@ def inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam_out, far_out):  #
 
 
 @njit(cache=True, nogil=True)
+def keep_valid(ptr, idx, seeds, valid):  # type: ignore[no-untyped-def]
+    """The patches ``idx[ptr[i] : ptr[i + 1]]`` without their invalid vertices, each seed
+    ``seeds[i]`` kept in its own: new ``(ptr, idx)``, in the same order."""
+    n = len(seeds)
+    out_ptr = np.zeros(n + 1, dtype=np.int64)
+    out = np.empty(len(idx), dtype=np.int64)
+    m = 0
+    for i in range(n):
+        for t in range(ptr[i], ptr[i + 1]):
+            z = idx[t]
+            if valid[z] or z == seeds[i]:
+                out[m] = z
+                m += 1
+        out_ptr[i + 1] = m
+    return out_ptr, out[:m].copy()
+
+
+@njit(cache=True, nogil=True)
 def _sift(heap_d, heap_v, hn, k, key, val, up):  # type: ignore[no-untyped-def]
     """Place ``(key, val)`` at slot ``k`` of the binary min-heap ``heap_d[:hn]`` (values in
     ``heap_v``), moving it toward the root (``up``, a push at ``k = hn``) or toward the leaves

@@ -209,6 +209,28 @@ def compute_patch(
     return compute_patches(graph, vertices, [s], r, metric, valid)[0]
 
 
+def _csr64(graph: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``graph``'s CSR arrays as the compiled patch kernels read them (int64 indices, float64
+    lengths), cached on the graph object: converting a 6,000-vertex mesh's graph took about
+    40 us per call, half of a patch's set-up. Only for a :class:`~icr_opt.surface.Surface`'s
+    graph (``symmetric=True`` in :func:`patch_lists`), which nothing changes in place."""
+    key = (id(graph.indptr), id(graph.indices), id(graph.data), graph.nnz)
+    got = graph.__dict__.get("_csr64")
+    if got is None or got[0] != key:
+        got = (key, _csr64_fresh(graph))
+        graph.__dict__["_csr64"] = got
+    return got[1]
+
+
+def _csr64_fresh(graph: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_csr64` without the cache (a graph the caller may change)."""
+    return (
+        np.ascontiguousarray(graph.indptr, dtype=np.int64),
+        np.ascontiguousarray(graph.indices, dtype=np.int64),
+        np.ascontiguousarray(graph.data, dtype=np.float64),
+    )
+
+
 def patch_lists(
     graph: sp.csr_matrix,
     vertices: np.ndarray,
@@ -236,10 +258,8 @@ def patch_lists(
     if metric == "edge" and symmetric:
         from ._kernels import edge_patches
 
-        ptr, idx = edge_patches(
-            graph.indptr.astype(np.int64), graph.indices.astype(np.int64),
-            graph.data.astype(np.float64), seeds, float(r * (1.0 + tol.patch_relative)),
-        )  # fmt: skip
+        gptr, gidx, glen = _csr64(graph)
+        ptr, idx = edge_patches(gptr, gidx, glen, seeds, float(r * (1.0 + tol.patch_relative)))
     elif metric == "edge":
         limit = r * (1.0 + tol.patch_relative)
         rows: list[np.ndarray] = []
@@ -252,18 +272,18 @@ def patch_lists(
     else:
         from ._kernels import euclidean_patches
 
+        gptr, gidx, _ = _csr64(graph) if symmetric else _csr64_fresh(graph)
         ptr, idx = euclidean_patches(
-            graph.indptr.astype(np.int64), graph.indices.astype(np.int64),
-            np.ascontiguousarray(vertices, dtype=np.float64), seeds, float(r),
-        )  # fmt: skip
-    if valid is not None:
-        lens = np.diff(ptr)
-        keep = valid[idx] | (idx == np.repeat(seeds, lens))
-        ptr = np.concatenate(
-            [[0], np.cumsum(np.add.reduceat(keep, ptr[:-1]) if len(idx) else lens)]
+            gptr, gidx, np.ascontiguousarray(vertices, dtype=np.float64), seeds, float(r)
         )
-        idx = idx[keep]
-    return ptr.astype(np.int64), idx
+    if valid is not None:  # each seed stays in its own patch
+        from ._kernels import keep_valid
+
+        ptr, idx = keep_valid(
+            np.ascontiguousarray(ptr, dtype=np.int64), np.ascontiguousarray(idx, dtype=np.int64),
+            seeds, np.ascontiguousarray(valid, dtype=np.bool_),
+        )  # fmt: skip
+    return ptr.astype(np.int64, copy=False), idx
 
 
 def compute_patches(

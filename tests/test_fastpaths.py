@@ -160,3 +160,52 @@ def test_wrench_space_refuses_bad_wrenches(W):
 
     with pytest.raises(InputError):
         compute_wrench_space(W)
+
+
+def _keep_valid_numpy(ptr, idx, seeds, valid):
+    """The numpy filter that :func:`icr_opt._kernels.keep_valid` replaced in ``patch_lists``."""
+    lens = np.diff(ptr)
+    keep = valid[idx] | (idx == np.repeat(seeds, lens))
+    ptr = np.concatenate([[0], np.cumsum(np.add.reduceat(keep, ptr[:-1]) if len(idx) else lens)])
+    return ptr.astype(np.int64), idx[keep]
+
+
+@SETTINGS
+@given(st.integers(1, 300), st.integers(0, 8), st.integers(0, 2**32 - 1))
+def test_keep_valid_equals_the_numpy_filter(S, n, seed):
+    from icr_opt._kernels import keep_valid
+
+    rng = np.random.default_rng(seed)
+    seeds = rng.integers(0, S, n).astype(np.int64)
+    rows = [np.unique(np.r_[s, rng.integers(0, S, rng.integers(0, 30))]) for s in seeds]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum([len(r) for r in rows])
+    idx = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, np.int64)
+    valid = rng.random(S) < rng.random()
+    got = keep_valid(ptr, idx, seeds, valid)
+    want = _keep_valid_numpy(ptr, idx, seeds, valid)
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_patch_graph_arrays_are_cached_only_for_a_surface_graph(box_surface):
+    # a Surface's graph (symmetric=True) keeps its int64 copies; any other graph is read
+    # afresh, so changing its lengths in place changes the patches
+    import scipy.sparse as sp
+
+    from icr_opt.contact import patch_lists
+
+    s = box_surface
+    seeds = [0, 1]
+    a = patch_lists(s.graph, s.vertices, seeds, 1.2, "edge", s.valid, symmetric=True)
+    assert "_csr64" in s.graph.__dict__
+    b = patch_lists(s.graph, s.vertices, seeds, 1.2, "edge", s.valid, symmetric=True)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    g = sp.csr_matrix(s.graph, copy=True)
+    far = patch_lists(g, s.vertices, seeds, 1.2, "euclidean", s.valid)
+    assert "_csr64" not in g.__dict__
+    near = patch_lists(g, s.vertices, seeds, 1.2, "edge", s.valid)
+    g.data *= 1e3  # every edge far longer: each patch shrinks to its seed
+    assert patch_lists(g, s.vertices, seeds, 1.2, "edge", s.valid)[1].tolist() == seeds
+    assert len(near[1]) > len(seeds) and len(far[1]) > len(seeds)
