@@ -624,6 +624,23 @@ def room_order(b, rho, fptr, fidx, A, deg, gather):  # type: ignore[no-untyped-d
     return by_room, rptr, ridx, RA, Rr, vptr, vrows
 
 
+@njit(cache=True, nogil=True)
+def finger_rooms(b, rho, by_room, vptr, vrows, fptr, fidx):  # type: ignore[no-untyped-def]
+    """Every finger's least room ``b_j - rho_j`` over the facets of its zones (finger ``f``
+    owns the zones ``fidx[fptr[f] : fptr[f + 1]]``), read from each zone's first row in room
+    order (:func:`room_order`'s ``vptr, vrows``: its tightest facet); ``inf`` for a finger
+    without zones. For :func:`icr_opt.regions.finger_order`."""
+    F = len(fptr) - 1
+    out = np.full(F, np.inf)
+    for f in range(F):
+        for q in range(fptr[f], fptr[f + 1]):
+            v = fidx[q]
+            if vptr[v + 1] > vptr[v]:
+                j = by_room[vrows[vptr[v]]]
+                out[f] = min(out[f], b[j] - rho[j])
+    return out
+
+
 @njit(cache=True, nogil=True, inline="always")
 def _zone_tables(n, with_facets):  # type: ignore[no-untyped-def]
     """Empty zone tables of ``n`` rows: normals, offsets and (``with_facets``) facet numbers."""

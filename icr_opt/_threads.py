@@ -89,7 +89,9 @@ def thread_map(
 
     ``before()``, when given, runs in the caller once the pool's threads are woken and before
     any item starts (the set-up every item shares: waking a thread takes about as long as a
-    small one). If it raises, no item runs and its exception is raised."""
+    small one). It may return the order in which to start the items (a permutation of their
+    positions, e.g. the longest first); the results stay in the items' order. If it raises, or
+    returns something else than a permutation, no item runs and the error is raised."""
     todo = list(items)
     n = min(workers, len(todo))
     if n <= 1:
@@ -102,16 +104,18 @@ def thread_map(
     lock = threading.Lock()
 
     ready = threading.Event()
+    seq = list(range(len(todo)))  # the order items start in (before() may change it)
 
     def work(k: int) -> None:
         with bound_to(k):
             ready.wait()
             while True:
                 with lock:
-                    i = state[0]
+                    pos = state[0]
                     state[0] += 1
-                    if i >= len(todo) or errors:
+                    if pos >= len(todo) or errors:
                         return
+                i = seq[pos]
                 try:
                     results[i] = fn(todo[i])
                 except BaseException as e:  # noqa: BLE001 - re-raised in the caller
@@ -122,8 +126,12 @@ def thread_map(
     pool = _get_pool(n - 1)
     futures = [pool.submit(work, k) for k in range(1, n)]
     try:
-        if before is not None:
-            before()
+        order = before() if before is not None else None
+        if order is not None:
+            got = [int(i) for i in order]
+            if sorted(got) != seq:
+                raise ValueError(f"not an order of {len(todo)} items: {got}")
+            seq[:] = got
     except BaseException as e:  # noqa: BLE001 - re-raised once the threads have stopped
         errors.append((-1, e))
     ready.set()

@@ -573,6 +573,42 @@ class _FingerGrower:
         return nb
 
 
+#: :func:`finger_order` starts the finger with the most room first only when its room is at
+#: least this many times every other finger's (else the fingers start in their own order).
+ROOM_LEAD = 1.5
+
+
+def finger_order(proto: Prototype) -> list[int] | None:
+    """An order to start the fingers' growth in, longest first as far as it can be foreseen,
+    or None for their own order. It decides only which thread grows which finger when, never
+    a region.
+
+    A finger's *room* is the least ``b_j - rho_j`` over the facets of its zones: how far its
+    prototype wrenches lie inside its search zones (a zone's vertex meets its own facets at
+    ``b_j``), hence roughly how far its contact can move. When one finger's room is at least
+    :data:`ROOM_LEAD` times every other's it starts first: on the built-in cup's point
+    contacts that finger's region holds about 300 points against 4-60 for the others, and it
+    started second, after a finger a tenth its size. Otherwise (the reference grasps: equal
+    rooms) the fingers keep their order. Needs :meth:`Prototype.room_order` with the vertices'
+    rows (small hulls)."""
+    from ._kernels import finger_rooms
+
+    room = proto.room_order()
+    F = len(proto.centers)
+    if len(room) != 6 or F < 2:
+        return None
+    m = proto.zones.fingers
+    rooms = finger_rooms(
+        proto.gws.b, proto.zones.rho, proto.facets_by_room(), room[4], room[5],
+        m.indptr.astype(np.int64), m.indices.astype(np.int64),
+    ).tolist()  # fmt: skip
+    top = max(range(F), key=rooms.__getitem__)
+    rest = max(x for f, x in enumerate(rooms) if f != top)
+    if not (rest > 0 and rooms[top] >= ROOM_LEAD * rest and rooms[top] < np.inf):
+        return None
+    return [top] + [f for f in range(F) if f != top]
+
+
 def _growth_radius(proto: Prototype) -> tuple[float, bool]:
     """The patch radius the compiled growth uses, and whether its metric is the edge one (whose
     radius gets the relative tolerance of :func:`icr_opt.contact.compute_patches`)."""
@@ -801,8 +837,12 @@ def grow_regions(
         and proto.gws.n_facets <= FUSED_FACETS
     )
     t = time.perf_counter()
-    # shared by the fingers: built once, by the caller while the pool's thread wakes up
-    prepare = proto.room_order
+
+    def prepare() -> list[int] | None:
+        # shared by the fingers: built once, by the caller while the pool's thread wakes up
+        proto.room_order()
+        return finger_order(proto) if fused else None
+
     if fused:
         work: Callable[[int], Any] = run_fused
     else:

@@ -162,6 +162,31 @@ def test_one_call_growth_runs_on_small_hulls_only(beer_can_r5, inclusion, monkey
     assert len(calls) == 4
 
 
+def test_finger_order_starts_the_roomiest_finger_first_only_when_it_stands_out():
+    # the order decides only which thread grows which finger when: the built-in cup's third
+    # finger (about 300 points against 4-60) starts first, the reference grasps keep theirs,
+    # and the regions are the same in any order
+    from icr_opt.datasets import load_surface
+    from icr_opt.objects import prototype_grasp
+    from icr_opt.regions import finger_order, grow_regions
+
+    p = build_prototype(
+        load_surface("builtin:cup"), prototype_grasp("cup"), mu=1.0, alpha=0.56, patch_radius=1.0
+    )
+    assert finger_order(p) == [2, 0, 1, 3]
+    regions = grow_regions(p, "simple")[0]
+    assert max(range(4), key=lambda f: len(regions[f])) == 2
+    serial = grow_regions(p, "simple", parallel=False)[0]
+    assert [r.tolist() for r in regions] == [r.tolist() for r in serial]
+    for model in ("RedCup_5k", "beer_can", "sphere"):
+        v = _vector(model, 0.0)
+        q = build_prototype(
+            reference_surface(model), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+            patch_radius=0.0, tws_radius=v["tws_radius"],
+        )  # fmt: skip
+        assert finger_order(q) is None, model
+
+
 def test_one_call_exact_growth_hands_solver_pairs_back(beer_can_r5, monkeypatch):
     # an exact finger whose LP the compiled simplex cannot settle: grow_once says so (None)
     # and grow_regions grows that finger the resumable way, with the same regions

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -62,6 +63,23 @@ def test_before_runs_once_in_the_caller_before_any_item() -> None:
     started.clear()
     assert _threads.thread_map(task, [3], workers=2, before=before) == [4]  # no thread
     assert done == [1]
+
+
+def test_before_may_order_the_items_and_results_keep_theirs() -> None:
+    started: list[int] = []
+    lock = threading.Lock()
+
+    def task(x: int) -> int:
+        with lock:
+            started.append(x)
+        time.sleep(0.002)  # the other thread cannot run through the rest meanwhile
+        return 10 * x
+
+    out = _threads.thread_map(task, range(5), workers=2, before=lambda: [3, 0, 1, 2, 4])
+    assert out == [0, 10, 20, 30, 40]
+    assert started[0] in (3, 0) and started.index(3) < started.index(4)
+    with pytest.raises(ValueError, match="not an order"):
+        _threads.thread_map(task, range(3), workers=2, before=lambda: [0, 0, 1])
 
 
 def test_a_failing_before_stops_every_item_and_reaches_the_caller() -> None:
