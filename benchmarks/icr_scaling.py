@@ -126,7 +126,10 @@ def run(
                     )  # fmt: skip
                     for _ in range(runs)
                 ]
-                t = {k: C.median(x[0].timings[k] for x in again) for k in t}
+                # the phases of the run with the median total (independent medians of the
+                # phases could add up to more than the median total)
+                by_total = sorted(again, key=lambda x: x[0].timings["total_s"])
+                t = dict(by_total[len(by_total) // 2][0].timings)
                 wall = C.median(x[1] for x in again)
                 floor = qhull_floor(
                     p.gws.W, runs, options=p.surface.conventions.qhull, stat="median"
@@ -265,8 +268,8 @@ def report(rows: list[dict[str, Any]], command: str, out: Path) -> str:
     refused = [row for row in rows if row["error"]]
     text = (
         f"Medians over the {n_g} grasps per radius (inclusion `{rows[0]['inclusion']}`, one run "
-        f"each, or for runs under {SHORT_S * 1e3:g} ms the medians of about "
-        f"{SHORT_BUDGET_S:g} s of runs and of as many qhull runs; fingers in threads as by "
+        f"each, or for runs under {SHORT_S * 1e3:g} ms the run with the median total of about "
+        f"{SHORT_BUDGET_S:g} s of runs and the median of as many qhull runs; fingers in threads as by "
         f"default). Fitted exponents of time ~ \\|G\\|^k: total "
         f"{k_total:.2f}, hull {k_hull:.2f}, regions {k_reg:.2f}. Process max RSS "
         f"{C.max_rss_mb():.0f} MiB."
