@@ -69,6 +69,10 @@ v = json.loads(sys.argv[2])
 s = Surface.load(sys.argv[1], "icrcpp")
 kw = dict(mu=v["mu"], cone_edges=v["cone_edges"], tws_radius=v["tws_radius"])
 # the same set-up in every mode: imports, the surface, compiled kernels, the wrench set
+import icr_opt.regions as R
+fused, R.FUSED_FACETS = R.FUSED_FACETS, 0  # the growth of patch hulls (not one compiled call)
+compute_regions(s, v["centers"], patch_radius=0.0, parallel=False, **kw)
+R.FUSED_FACETS = fused  # and that of small hulls
 compute_regions(s, v["centers"], patch_radius=0.0, parallel=False, **kw)
 W = build_prototype(s, v["centers"], patch_radius=0.0, **kw).W
 from icr_opt.contact import compute_patches, wrench_matrix

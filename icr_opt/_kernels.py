@@ -1110,17 +1110,7 @@ def grow(  # type: ignore[no-untyped-def]
                     ptr0, idx0 = edge_patches(indptr, indices, data, seeds, r)
                 else:
                     ptr0, idx0 = euclidean_patches(indptr, indices, V, seeds, r)
-                pptr = np.zeros(ns + 1, dtype=np.int64)
-                pidx = np.empty(len(idx0), dtype=np.int64)
-                m = 0
-                for c in range(ns):
-                    for t in range(ptr0[c], ptr0[c + 1]):
-                        z = idx0[t]
-                        if valid[z] or z == seeds[c]:
-                            pidx[m] = z
-                            m += 1
-                    pptr[c + 1] = m
-                pidx = pidx[:m]
+                pptr, pidx = keep_valid(ptr0, idx0, seeds, valid)
             # rows of the cache for points not seen before
             for t in range(len(pidx)):
                 z = pidx[t]
