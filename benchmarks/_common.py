@@ -263,14 +263,15 @@ def log(*parts: Any) -> None:
 
 
 def warm_up() -> float:
-    """Run Algorithm 1 once on the pencil's point contacts (simple and exact), and the small
-    hull once, untimed.
+    """Run Algorithm 1 on the pencil's point contacts (simple and exact, by both growth paths),
+    and the small hull once, untimed.
 
     The growth kernels are compiled by numba on their first call (and cached on disk), so the
     first timed run would otherwise include compilation. Returns the seconds spent.
     """
     import numpy as np
 
+    from icr_opt import regions
     from icr_opt._smallhull import small_hull
     from icr_opt.datasets import load_surface
     from icr_opt.objects import prototype_grasp
@@ -279,6 +280,12 @@ def warm_up() -> float:
     t = time.perf_counter()
     small_hull(np.random.default_rng(0).standard_normal((12, 6)), 1e-10, 1000)
     surf = load_surface("builtin:pencil")
-    for inclusion in ("simple", "exact"):
-        compute_regions(surf, prototype_grasp("pencil"), alpha=0.56, inclusion=inclusion)
+    fused = regions.FUSED_FACETS
+    try:  # both growth paths: one compiled call per finger, and the resumable one (patches)
+        for limit in (fused, 0):
+            regions.FUSED_FACETS = limit
+            for inclusion in ("simple", "exact"):
+                compute_regions(surf, prototype_grasp("pencil"), alpha=0.56, inclusion=inclusion)
+    finally:
+        regions.FUSED_FACETS = fused
     return time.perf_counter() - t
