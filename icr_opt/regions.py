@@ -839,18 +839,16 @@ def grow_regions(
     t = time.perf_counter()
 
     def prepare() -> list[int] | None:
-        # shared by the fingers: built once, by the caller while the pool's thread wakes up
+        # shared by the fingers: built once, by the caller while the pool's thread wakes up;
+        # then the order the threads take the fingers in
         proto.room_order()
         return finger_order(proto) if fused else None
 
-    if fused:
-        work: Callable[[int], Any] = run_fused
-    else:
-        work = run
+    work: Callable[[int], Any] = run_fused if fused else run
     if parallel:  # each thread also sets up its finger's zones (compiled, without the GIL)
         out = thread_map(work, range(F), workers=max(min(F, cpus), 1), before=prepare)
     else:
-        prepare()
+        proto.room_order()
         out = [work(f) for f in range(F)]
     proto.drop_room_order()
     dt = time.perf_counter() - t
