@@ -28,8 +28,8 @@ SIMPLE, LP, LP_NECESSARY, LP_INLINE = -1, 0, 1, 2
 
 
 def zone_table(nz: int, K: int) -> np.ndarray:
-    """The per-zone state ``cen`` of :func:`eval_pair` and :func:`_lp_zone` for ``nz`` zones and
-    ``K`` wrenches per point, empty (no centre, no combination, no Farkas vector, wrench 0
+    """The per-zone state ``cen`` of :func:`test_candidates` and :func:`_lp_zone` for ``nz``
+    zones and ``K`` wrenches per point, empty (no centre, no combination, no Farkas vector, wrench 0
     first): columns ``0:6`` the centre wrench, ``6`` whether there is one, ``7`` its scale,
     ``8 : 8 + K`` the last convex combination, ``8 + K`` whether there is one, ``9 + K`` the
     primitive wrench that last filled the zone, then the last Farkas vector (at most ``K``
@@ -39,105 +39,70 @@ def zone_table(nz: int, K: int) -> np.ndarray:
 
 
 #: Rows a fill confirmation reads between two looks at the zone centre's bound (see
-#: :func:`eval_pair`): the bound costs a load and a compare, so checking it on every row made
-#: the scan about 25 % slower per row than the dot products alone.
+#: :func:`test_candidates`): the bound costs a load and a compare, so checking it on every row
+#: made the scan about 25 % slower per row than the dot products alone.
 SCAN_BLOCK = 16
 
 
 @njit(cache=True, nogil=True)
 def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-untyped-def]
-    """The code of pair ``(s, u)``: FILLS, NEEDS_LP or MISSES (see the module constants).
+    """The code of pair ``(s, u)``: FILLS, NEEDS_LP or MISSES (see the module constants), as
+    :func:`test_candidates` finds it (the one implementation: this runs it on the one-point
+    candidate ``s`` with every other zone known filled), with the zone table ``cen`` and
+    ``suf`` updated as the growth would update them (``mode`` SIMPLE, LP or LP_NECESSARY). For
+    tests and tools; the growth itself never calls it."""
+    nz = len(zptr) - 1
+    S = W.shape[0]
+    seeds = np.array([s], dtype=np.int64)
+    pptr = np.array([0, 1], dtype=np.int64)
+    row_of = np.full(S, -1, dtype=np.int64)
+    row_of[s] = 0
+    code = np.full((1, nz), FILLS, dtype=np.int8)
+    code[0, u] = UNKNOWN
+    order = np.arange(nz)
+    order[0] = u
+    order[u] = 0
+    test_candidates(
+        W, ZA, Zr, zptr, slack, mode, seeds, pptr, seeds.copy(), row_of, code,
+        np.full(nz, -1, dtype=np.int64), order, np.zeros(S, dtype=np.int64), 0,
+        np.zeros((1, nz), dtype=np.bool_), np.zeros(1, dtype=np.bool_),
+        np.zeros(6, dtype=np.int64), cen, suf, np.zeros(0, dtype=np.int64), -1.0,
+        np.zeros((1, 2), dtype=np.int64), np.zeros(1, dtype=np.bool_),
+    )  # fmt: skip
+    return code[0, u]
 
-    A wrench fills the zone when it meets every facet row; rows are checked tightest first, so a
-    wrench outside is usually rejected after a few. To confirm a fill without reading every row,
-    each zone keeps a *centre*: a wrench ``c = cen[u, :6]`` (when ``cen[u, 6] > 0``) known to fill
-    the zone, and ``suf[t]``, the least margin ``a_t . c - rho_t`` over the rows from ``t`` to the
-    zone's end. Since ``|a_t| = 1``, ``a_t . w - rho_t >= (a_t . c - rho_t) - |w - c|``: once
-    ``suf[t] - |w - c|`` (less a rounding guard) is at least ``slack``, every remaining row is met
-    and the scan stops with the answer it would have reached; the bound is looked at every
-    :data:`SCAN_BLOCK` rows. A scan that reads every row keeps its least margin, and its wrench
-    becomes the new centre when that is larger than the centre's (``suf`` at the zone's first
-    row).
 
-    The point's wrenches are tried from the one (index ``cen[u, 9 + K]``) that last filled the
-    zone: neighbouring points fill a zone with the same primitive wrench, so the others are
-    rarely read. The code does not depend on the order (any filling wrench gives FILLS).
-    """
+@njit(cache=True, nogil=True)
+def _new_centre(ZA, Zr, a0, a1, u, cen, suf, w0, w1, w2, w3, w4, w5):  # type: ignore[no-untyped-def]
+    """Make ``w`` zone ``u``'s centre (rows ``a0 : a1``): its suffix margins go to ``suf`` and
+    the wrench, with its scale for the rounding guard, to ``cen[u, :8]`` (see
+    :func:`test_candidates`)."""
+    least = np.inf
+    for t in range(a1 - 1, a0 - 1, -1):
+        v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3
+        v = v + ZA[t, 4] * w4 + ZA[t, 5] * w5
+        if v - Zr[t] < least:
+            least = v - Zr[t]
+        suf[t] = least
+    cen[u, 0] = w0
+    cen[u, 1] = w1
+    cen[u, 2] = w2
+    cen[u, 3] = w3
+    cen[u, 4] = w4
+    cen[u, 5] = w5
+    cen[u, 6] = 1.0
+    cen[u, 7] = abs(w0) + abs(w1) + abs(w2) + abs(w3) + abs(w4) + abs(w5)
+    zmax = 0.0
+    for t in range(a0, a1):
+        zmax = max(zmax, abs(Zr[t]))
+    cen[u, 7] += zmax
+
+
+@njit(cache=True, nogil=True)
+def _necessary(W, ZA, Zr, a0, a1, s, slack):  # type: ignore[no-untyped-def]
+    """The necessary test of Proposition 1 for point ``s`` and the zone rows ``a0 : a1``: every
+    row is met (``>= slack``) by some wrench of the point."""
     K = W.shape[1]
-    a0 = zptr[u]
-    a1 = zptr[u + 1]
-    have = cen[u, 6] > 0.0
-    l0 = int(cen[u, 9 + K]) if cen.shape[1] > 9 + K else 0  # see zone_table
-    if l0 < 0 or l0 >= K:  # not a wrench index: start at the first
-        l0 = 0
-    for j in range(K):
-        l = l0 + j
-        if l >= K:
-            l -= K
-        w0, w1, w2, w3, w4, w5 = (
-            W[s, l, 0],
-            W[s, l, 1],
-            W[s, l, 2],
-            W[s, l, 3],
-            W[s, l, 4],
-            W[s, l, 5],
-        )
-        reach = np.inf  # |w - c| plus the guard: rows with suf[t] >= slack + reach are met
-        if have:
-            d0 = w0 - cen[u, 0]
-            d1 = w1 - cen[u, 1]
-            d2 = w2 - cen[u, 2]
-            d3 = w3 - cen[u, 3]
-            d4 = w4 - cen[u, 4]
-            d5 = w5 - cen[u, 5]
-            dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3 + d4 * d4 + d5 * d5)
-            size = abs(w0) + abs(w1) + abs(w2) + abs(w3) + abs(w4) + abs(w5)
-            reach = dist * (1.0 + 1e-12) + 1e-11 * (1.0 + size + cen[u, 7])
-        ok = True
-        full = True
-        least = np.inf  # the least margin over the rows read
-        t = a0
-        while t < a1:  # blocks of rows; the centre's bound is read once per block
-            e = min(t + SCAN_BLOCK, a1)
-            for q in range(t, e):  # a whole block, without a branch per row: faster
-                v = ZA[q, 0] * w0 + ZA[q, 1] * w1 + ZA[q, 2] * w2 + ZA[q, 3] * w3 + ZA[q, 4] * w4
-                v = v + ZA[q, 5] * w5 - Zr[q]
-                least = min(least, v)
-            if least < slack:
-                ok = False
-                break
-            if e < a1 and suf[e] - reach >= slack:  # rows e .. a1 - 1 are met
-                full = False
-                break
-            t = e
-        if not ok:
-            continue
-        cen[u, 9 + K] = l
-        if full and not (have and least <= suf[a0]):  # deeper than the centre: it is the centre
-            least = np.inf
-            for t in range(a1 - 1, a0 - 1, -1):
-                v = ZA[t, 0] * w0 + ZA[t, 1] * w1 + ZA[t, 2] * w2 + ZA[t, 3] * w3
-                v = v + ZA[t, 4] * w4 + ZA[t, 5] * w5
-                if v - Zr[t] < least:
-                    least = v - Zr[t]
-                suf[t] = least
-            cen[u, 0] = w0
-            cen[u, 1] = w1
-            cen[u, 2] = w2
-            cen[u, 3] = w3
-            cen[u, 4] = w4
-            cen[u, 5] = w5
-            cen[u, 6] = 1.0
-            cen[u, 7] = abs(w0) + abs(w1) + abs(w2) + abs(w3) + abs(w4) + abs(w5)
-            zmax = 0.0
-            for t in range(a0, a1):
-                zmax = max(zmax, abs(Zr[t]))
-            cen[u, 7] += zmax
-        return FILLS
-    if mode == SIMPLE:
-        return MISSES
-    if mode == LP or mode == LP_INLINE:  # LP_INLINE: the LP stage runs the necessary test
-        return NEEDS_LP
     for t in range(a0, a1):
         best = -np.inf
         for l in range(K):
@@ -146,8 +111,8 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
             if v - Zr[t] > best:
                 best = v - Zr[t]
         if best < slack:
-            return MISSES
-    return NEEDS_LP
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -162,6 +127,23 @@ def test_candidates(  # type: ignore[no-untyped-def]
     it: first the zone's ``witness`` (the last point found to fill it), then points whose code is
     known, then the unknown ones, which are evaluated and cached. Zones are tried in ``order``; a
     zone that fails moves to the front, since it is likely to fail the next candidate too.
+
+    A pair's code (:func:`eval_pair`: FILLS, NEEDS_LP or MISSES, see the module constants): a
+    wrench fills the zone when it meets every facet row; rows are checked tightest first, so a
+    wrench outside is usually rejected after a few. To confirm a fill without reading every row,
+    each zone keeps a *centre*: a wrench ``c = cen[u, :6]`` (when ``cen[u, 6] > 0``) known to fill
+    the zone, and ``suf[t]``, the least margin ``a_t . c - rho_t`` over the rows from ``t`` to the
+    zone's end. Since ``|a_t| = 1``, ``a_t . w - rho_t >= (a_t . c - rho_t) - |w - c|``: once
+    ``suf[t] - |w - c|`` (less a rounding guard) is at least ``slack``, every remaining row is met
+    and the scan stops with the answer it would have reached; the bound is looked at every
+    :data:`SCAN_BLOCK` rows. A scan that reads every row keeps its least margin, and its wrench
+    becomes the new centre when that is larger than the centre's (``suf`` at the zone's first
+    row). The point's wrenches are tried from the one (index ``cen[u, 9 + K]``) that last filled
+    the zone: neighbouring points fill a zone with the same primitive wrench, so the others are
+    rarely read. The code does not depend on the order (any filling wrench gives FILLS). In
+    ``LP_NECESSARY`` mode a pair no wrench fills gets MISSES when the necessary test fails
+    (some row has every wrench on its wrong side), else NEEDS_LP; in ``LP`` and ``LP_INLINE``
+    mode NEEDS_LP (the LP stage runs the necessary test).
 
     ``uncovered[c]`` gets every zone no point of the patch fills, except that the search stops at
     the first one in ``SIMPLE`` mode (where one is enough), and in ``LP_NECESSARY`` mode at the
@@ -178,6 +160,7 @@ def test_candidates(  # type: ignore[no-untyped-def]
     """
     nc = len(pptr) - 1
     nz = len(order)
+    K = W.shape[1]
     collect = mode != SIMPLE
     n_pend = 0
     for c in range(nc):
@@ -207,7 +190,71 @@ def test_candidates(  # type: ignore[no-untyped-def]
                         continue
                     r = row_of[s]
                     if code[r, u] == UNKNOWN:
-                        k = eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf)
+                        # the pair's code (see the docstring), written out here: as a function
+                        # of its own, numba counted references to its five arrays on every
+                        # call, which cost a growth of point contacts 13 % of its time
+                        k = MISSES
+                        a0 = zptr[u]
+                        a1 = zptr[u + 1]
+                        have = cen[u, 6] > 0.0
+                        l0 = int(cen[u, 9 + K]) if cen.shape[1] > 9 + K else 0
+                        if l0 < 0 or l0 >= K:  # not a wrench index: start at the first
+                            l0 = 0
+                        for j in range(K):
+                            l = l0 + j
+                            if l >= K:
+                                l -= K
+                            w0, w1, w2, w3, w4, w5 = (
+                                W[s, l, 0],
+                                W[s, l, 1],
+                                W[s, l, 2],
+                                W[s, l, 3],
+                                W[s, l, 4],
+                                W[s, l, 5],
+                            )
+                            # |w - c| plus the guard: rows with suf[i] >= slack + reach are met
+                            reach = np.inf
+                            if have:
+                                d0 = w0 - cen[u, 0]
+                                d1 = w1 - cen[u, 1]
+                                d2 = w2 - cen[u, 2]
+                                d3 = w3 - cen[u, 3]
+                                d4 = w4 - cen[u, 4]
+                                d5 = w5 - cen[u, 5]
+                                dist = np.sqrt(
+                                    d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3 + d4 * d4 + d5 * d5
+                                )
+                                size = abs(w0) + abs(w1) + abs(w2) + abs(w3) + abs(w4) + abs(w5)
+                                reach = dist * (1.0 + 1e-12) + 1e-11 * (1.0 + size + cen[u, 7])
+                            ok = True
+                            full = True
+                            least = np.inf  # the least margin over the rows read
+                            i = a0
+                            while i < a1:  # blocks of rows; the centre's bound once per block
+                                e = min(i + SCAN_BLOCK, a1)
+                                for b in range(i, e):  # no branch per row: faster
+                                    v = ZA[b, 0] * w0 + ZA[b, 1] * w1 + ZA[b, 2] * w2
+                                    v = v + ZA[b, 3] * w3 + ZA[b, 4] * w4
+                                    v = v + ZA[b, 5] * w5 - Zr[b]
+                                    least = min(least, v)
+                                if least < slack:
+                                    ok = False
+                                    break
+                                if e < a1 and suf[e] - reach >= slack:  # rows e .. a1 - 1 met
+                                    full = False
+                                    break
+                                i = e
+                            if not ok:
+                                continue
+                            cen[u, 9 + K] = l
+                            if full and not (have and least <= suf[a0]):  # the new centre
+                                _new_centre(ZA, Zr, a0, a1, u, cen, suf, w0, w1, w2, w3, w4, w5)
+                            k = FILLS
+                            break
+                        if k != FILLS and mode != SIMPLE:
+                            k = NEEDS_LP  # LP, LP_INLINE (whose LP stage runs the necessary test)
+                            if mode == LP_NECESSARY and not _necessary(W, ZA, Zr, a0, a1, s, slack):
+                                k = MISSES
                         code[r, u] = k
                         counts[0] += 1
                         if k == FILLS:

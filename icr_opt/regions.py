@@ -262,7 +262,7 @@ class _FingerGrower:
         self.mark = np.zeros(S, dtype=np.int64)
         self.stamp = 0
         self.counts = np.zeros(2, dtype=np.int64)
-        # each zone's centre wrench and suffix margins (see _kernels.eval_pair): none yet,
+        # each zone's centre wrench and suffix margins (see _kernels.test_candidates): none yet,
         # the convex combination that last met each zone (the LP stage's first try) and the
         # primitive wrench that last filled it (tried first)
         from ._kernels import zone_table
