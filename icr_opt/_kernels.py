@@ -29,8 +29,8 @@ SIMPLE, LP, LP_NECESSARY, LP_INLINE = -1, 0, 1, 2
 
 def zone_table(nz: int, K: int) -> np.ndarray:
     """The per-zone state ``cen`` of :func:`test_candidates` and :func:`_lp_zone` for ``nz``
-    zones and ``K`` wrenches per point, empty (no centre, no combination, no Farkas vector, wrench 0
-    first): columns ``0:6`` the centre wrench, ``6`` whether there is one, ``7`` its scale,
+    zones and ``K`` wrenches per point, empty (no centre, no combination, no Farkas vector,
+    wrench 0 first): columns ``0:6`` the centre wrench, ``6`` whether there is one, ``7`` its scale,
     ``8 : 8 + K`` the last convex combination, ``8 + K`` whether there is one, ``9 + K`` the
     primitive wrench that last filled the zone, then the last Farkas vector (at most ``K``
     rows, see :func:`_farkas_misses`): ``10 + K : 10 + 2K`` its rows (zone-local) and
