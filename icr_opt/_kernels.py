@@ -469,6 +469,43 @@ def hull_vertices(simp, m):  # type: ignore[no-untyped-def]
     return verts[:nv], local, deg
 
 
+#: A de Bruijn sequence: ``((x & -x) * _DEBRUIJN) >> 58`` is distinct for each of the 64 bits
+#: ``x & -x`` may be (uint64 arithmetic), and :data:`_BIT_OF` maps it back to the bit's index.
+_DEBRUIJN = 0x03F79D71B4CB0A89
+_BIT_OF = np.zeros(64, dtype=np.int32)
+for _i in range(64):
+    _BIT_OF[(((1 << _i) * _DEBRUIJN) & (2**64 - 1)) >> 58] = _i
+assert len(set(_BIT_OF.tolist())) == 64
+del _i
+
+
+@njit(cache=True, nogil=True)
+def _merged_vertices_small(local, inverse, n_groups, d, fptr, fidx):  # type: ignore[no-untyped-def]
+    """The facet -> vertex CSR of :func:`merged_incidence` on a hull of at most 64 vertices:
+    each facet's vertices as the bits of one word, read back in ascending order (lowest set
+    bit first), without marking or sorting. Returns the number of entries."""
+    bits = np.zeros(n_groups, dtype=np.uint64)
+    one = np.uint64(1)
+    for j in range(len(inverse)):
+        g = inverse[j]
+        acc = bits[g]
+        for k in range(d):
+            acc |= one << np.uint64(local[j * d + k])
+        bits[g] = acc
+    magic = np.uint64(_DEBRUIJN)
+    shift = np.uint64(58)
+    n = 0
+    for g in range(n_groups):
+        x = bits[g]
+        while x != np.uint64(0):
+            low = x & (~x + one)
+            fidx[n] = _BIT_OF[(low * magic) >> shift]
+            n += 1
+            x ^= low
+        fptr[g + 1] = n
+    return n
+
+
 @njit(cache=True, nogil=True)
 def merged_incidence(local, inverse, n_groups, nv, d):  # type: ignore[no-untyped-def]
     """The facet -> vertex and vertex -> facet incidences of a hull whose ``nf`` simplices
@@ -478,10 +515,20 @@ def merged_incidence(local, inverse, n_groups, nv, d):  # type: ignore[no-untype
     Returns ``first`` (every facet's first simplex), the facet -> vertex CSR ``(fptr, fidx)``
     (each facet's distinct vertices, ascending), the vertex -> facet CSR ``(vptr, vidx)``
     (facets ascending) and every vertex's facet count: what scipy's COO -> CSR conversion,
-    duplicate sum and transpose give, without them (0.3-0.5 ms on a 1,000-simplex hull).
+    duplicate sum and transpose give, without them (0.3-0.5 ms on a 1,000-simplex hull). Up
+    to 64 vertices each facet's vertex set is one word of bits
+    (:func:`_merged_vertices_small`); on more, the simplices are sorted by facet and each
+    facet's vertices marked, then sorted.
     """
     nf = len(inverse)
     first = np.full(n_groups, nf, dtype=np.int64)
+    fptr = np.zeros(n_groups + 1, dtype=np.int32)
+    fidx = np.empty(nf * d, dtype=np.int32)
+    if nv <= 64:  # one word of bits per facet: 72 -> 29 us on the cup's point contacts
+        for j in range(nf - 1, -1, -1):
+            first[inverse[j]] = j
+        n = _merged_vertices_small(local, inverse, n_groups, d, fptr, fidx)
+        return _vertex_facets(first, fptr, fidx, n, nv, n_groups)
     cnt = np.zeros(n_groups + 1, dtype=np.int64)
     for j in range(nf):
         g = inverse[j]
@@ -497,8 +544,6 @@ def merged_incidence(local, inverse, n_groups, nv, d):  # type: ignore[no-untype
         order[pos[g]] = j
         pos[g] += 1
     mark = np.full(nv, -1, dtype=np.int64)
-    fptr = np.zeros(n_groups + 1, dtype=np.int32)
-    fidx = np.empty(nf * d, dtype=np.int32)
     n = 0
     for g in range(n_groups):
         start = n
@@ -518,6 +563,13 @@ def merged_incidence(local, inverse, n_groups, nv, d):  # type: ignore[no-untype
                 b -= 1
             fidx[b] = x
         fptr[g + 1] = n
+    return _vertex_facets(first, fptr, fidx, n, nv, n_groups)
+
+
+@njit(cache=True, nogil=True)
+def _vertex_facets(first, fptr, fidx, n, nv, n_groups):  # type: ignore[no-untyped-def]
+    """:func:`merged_incidence`'s result from its facet -> vertex CSR (``n`` entries): the
+    vertex -> facet CSR by a counting transpose, and every vertex's facet count."""
     deg = np.zeros(nv, dtype=np.int64)
     for t in range(n):
         deg[fidx[t]] += 1

@@ -292,3 +292,30 @@ def test_merged_incidence_is_scipys(kind: str) -> None:
     first = np.full(ng, nf)
     np.minimum.at(first, inverse, np.arange(nf))
     np.testing.assert_array_equal(ws.A, eq[first, :6])
+
+
+def test_merged_incidence_paths_agree() -> None:
+    """Both ways :func:`icr_opt._kernels.merged_incidence` builds the facet -> vertex lists (a
+    word of bits per facet up to 64 vertices, marking and sorting past it) give the same
+    incidences, on random merges of random simplices (the general path forced by a vertex
+    count of 65, whose extra vertex lies on no facet)."""
+    from icr_opt._kernels import merged_incidence
+
+    rng = np.random.default_rng(7)
+    for trial in range(200):
+        nv, d = int(rng.integers(7, 65)), 6
+        nf = int(rng.integers(1, 300))
+        local = np.concatenate([rng.choice(nv, d, replace=False) for _ in range(nf)])
+        raw = rng.integers(0, int(rng.integers(1, nf + 1)), nf)
+        _, first_at, inv = np.unique(raw, return_index=True, return_inverse=True)
+        rank = np.empty(len(first_at), dtype=np.int64)  # groups in order of first appearance
+        rank[np.argsort(first_at, kind="stable")] = np.arange(len(first_at))
+        inverse = rank[inv.ravel()]
+        ng = len(first_at)
+        small = merged_incidence(local.astype(np.int32), inverse, ng, nv, d)
+        general = merged_incidence(local.astype(np.int32), inverse, ng, 65, d)
+        for k in (0, 1, 2, 4):  # first, fptr, fidx, vidx
+            assert np.array_equal(small[k], general[k]), (trial, k)
+        assert np.array_equal(small[3], general[3][: nv + 1])  # vptr
+        assert np.array_equal(small[5], general[5][:nv])  # degrees
+        assert general[5][nv] == 0
