@@ -972,8 +972,11 @@ def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untype
     dist = np.full(S, np.inf)
     done = np.zeros(S, dtype=np.bool_)
     touched = np.empty(S, dtype=np.int64)
-    heap_d = np.empty(max(16, len(indices) + 1), dtype=np.float64)
-    heap_v = np.empty(max(16, len(indices) + 1), dtype=np.int64)
+    # the heap holds at most one entry per edge looked at; it starts small and doubles (an
+    # array of every edge, 240 kB on a 2,500-vertex mesh, came from mmap on every call and cost
+    # more than the search itself)
+    heap_d = np.empty(64, dtype=np.float64)
+    heap_v = np.empty(64, dtype=np.int64)
     ptr = np.zeros(n + 1, dtype=np.int64)
     idx = np.empty(max(16, 8 * n), dtype=np.int64)
     for i in range(n):
@@ -1007,7 +1010,7 @@ def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untype
                         touched[nt] = z
                         nt += 1
                     dist[z] = nd
-                    if hn >= len(heap_d):  # more pushes than edges cannot happen; be safe
+                    if hn >= len(heap_d):
                         heap_d = np.concatenate((heap_d, np.empty(len(heap_d))))
                         heap_v = np.concatenate((heap_v, np.empty(len(heap_v), np.int64)))
                     _sift(heap_d, heap_v, hn, hn, nd, z, True)  # push: sift up
@@ -1138,6 +1141,29 @@ def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, p
 
 
 @njit(cache=True, nogil=True)
+def _isolated(indptr, indices, data, V, seeds, r, edge):  # type: ignore[no-untyped-def]
+    """Whether every seed's patch of radius ``r`` is the seed alone: no neighbour lies within
+    ``r``, measured as :func:`edge_patches` (the edge's length, its path from the seed) or
+    :func:`euclidean_patches` (the distance, computed the same way) measures it. Every other
+    vertex is reached through a neighbour, so then no other vertex is in the patch. On the
+    built-in cup's point contacts (r = 1-2 mm against edges of about 3 mm) this skips a
+    search whose set-up alone (arrays as long as the mesh) cost 7 us per BFS level, 250 of
+    the 850 us of the largest finger's growth."""
+    for i in range(len(seeds)):
+        s = seeds[i]
+        for t in range(indptr[s], indptr[s + 1]):
+            if edge:
+                if data[t] <= r:
+                    return False
+            else:
+                z = indices[t]
+                dx, dy, dz = V[z, 0] - V[s, 0], V[z, 1] - V[s, 1], V[z, 2] - V[s, 2]
+                if np.sqrt(dx * dx + dy * dy + dz * dz) <= r:
+                    return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def _visit_neighbours(indptr, indices, visited, level, nl, a):  # type: ignore[no-untyped-def]
     """Append the mesh neighbours of vertex ``a`` not visited yet to ``level[nl:]``, marking them
     visited; returns the new length of ``level``."""
@@ -1201,7 +1227,7 @@ def grow(  # type: ignore[no-untyped-def]
         n_simple = 0
         lp_filled = np.zeros(ns, dtype=np.bool_)
         if ns > 0:
-            if r == 0.0:
+            if r == 0.0 or _isolated(indptr, indices, data, V, seeds, r, edge):
                 pptr = np.arange(ns + 1, dtype=np.int64)
                 pidx = seeds.copy()
             else:

@@ -239,6 +239,36 @@ def test_compiled_edge_patches_equal_scipy_dijkstra():
         assert np.array_equal(want[0], got[0]) and np.array_equal(want[1], got[1]), r
 
 
+@pytest.mark.parametrize("edge", [True, False])
+def test_isolated_seeds_are_exactly_the_one_point_patches(edge: bool) -> None:
+    """The growth's shortcut (:func:`icr_opt._kernels._isolated`) holds for a set of seeds
+    exactly when the patch search gives every one of them a patch of its own point alone
+    (before invalid vertices are dropped), for radii around the cup's edge lengths."""
+    from icr_opt._kernels import _isolated, edge_patches, euclidean_patches
+    from icr_opt.datasets import load_surface
+    from icr_opt.regions import _graph_arrays
+
+    s = load_surface("builtin:cup")
+    indptr, indices, data, V = _graph_arrays(s)
+    rng = np.random.default_rng(3)
+    lengths = np.quantile(data, [0.0, 0.01, 0.2, 0.5])
+    seen = set()
+    for trial in range(400):
+        seeds = rng.choice(len(s.vertices), int(rng.integers(1, 4)), replace=False)
+        seeds = seeds.astype(np.int64)
+        r = float(lengths[trial % 4] * rng.uniform(0.9, 1.1))
+        if trial % 7 == 0:  # exactly an edge's length: that edge is in the patch
+            r = float(data[indptr[seeds[0]]])
+        if edge:
+            ptr, _ = edge_patches(indptr, indices, data, seeds, r)
+        else:
+            ptr, _ = euclidean_patches(indptr, indices, V, seeds, r)
+        alone = bool(np.all(np.diff(ptr) == 1))
+        assert _isolated(indptr, indices, data, V, seeds, r, edge) == alone, (trial, r)
+        seen.add(alone)
+    assert seen == {True, False}
+
+
 def test_compiled_growth_equals_the_level_loop_edge_metric():
     from icr_opt.datasets import load_surface
     from icr_opt.objects import prototype_grasp
