@@ -644,12 +644,42 @@ def zone_fingers(pts, pptr, pidx):  # type: ignore[no-untyped-def]
     return indptr, indices
 
 
-@njit(cache=True, nogil=True)
-def facets_by_room(b, rho):  # type: ignore[no-untyped-def]
+#: Hulls of more facets than this have their facets sorted by room (:func:`facets_by_room`)
+#: by numpy's sort, whose vectorised quicksort took 0.48 ms for beer_can r = 5's 30,146 keys
+#: against 2.2 ms for numba's; below it, one compiled call costs less than several numpy ones.
+NUMPY_SORT_FACETS = 4096
+
+
+def facets_by_room(b: np.ndarray, rho: np.ndarray) -> np.ndarray:
     """The facets in order of least room ``b_j - rho_j`` first (rooms clipped at 0), by one sort
     of int64 keys: the room quantised to ``62 - bits`` bits above the facet number (``bits`` to
     hold it). Ties and rooms within about ``1e-9`` of the largest room come in facet order: the
-    order only speeds up the rejection of a wrench, it decides nothing."""
+    order only speeds up the rejection of a wrench, it decides nothing. The keys are distinct,
+    so every sort gives the same order: compiled for small hulls, numpy's past
+    :data:`NUMPY_SORT_FACETS` facets."""
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    rho = np.ascontiguousarray(rho, dtype=np.float64)
+    if len(b) <= NUMPY_SORT_FACETS:
+        return _facets_by_room(b, rho)
+    key, mask = _room_keys(b, rho)
+    key.sort()
+    key &= mask
+    return key
+
+
+@njit(cache=True, nogil=True)
+def _facets_by_room(b, rho):  # type: ignore[no-untyped-def]
+    """:func:`facets_by_room` in compiled code (numba's sort)."""
+    key, mask = _room_keys(b, rho)
+    key.sort()
+    for j in range(len(key)):
+        key[j] &= mask
+    return key
+
+
+@njit(cache=True, nogil=True)
+def _room_keys(b, rho):  # type: ignore[no-untyped-def]
+    """The unsorted keys of :func:`facets_by_room` and the mask of their facet bits."""
     nf = len(b)
     bits = 1
     while (1 << bits) <= nf:  # int(nf).bit_length(), at least 1
@@ -664,11 +694,7 @@ def facets_by_room(b, rho):  # type: ignore[no-untyped-def]
     key = np.empty(nf, dtype=np.int64)
     for j in range(nf):
         key[j] = (np.int64(room[j] * scale) << bits) | j
-    key.sort()
-    mask = (np.int64(1) << bits) - 1
-    for j in range(nf):
-        key[j] &= mask
-    return key
+    return key, (np.int64(1) << bits) - 1
 
 
 @njit(cache=True, nogil=True)
@@ -691,14 +717,16 @@ def vertex_rows(rptr, ridx, deg):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def room_order(b, rho, fptr, fidx, A, deg, gather):  # type: ignore[no-untyped-def]
-    """The facets in the order of :func:`facets_by_room` (returned first, as ``by_room``), as
-    contiguous copies: their vertex lists (CSR ``rptr, ridx``), normals and shifted offsets.
+def room_order(b, rho, by_room, fptr, fidx, A, deg, gather):  # type: ignore[no-untyped-def]
+    """The facets in the order of :func:`facets_by_room` (``by_room``, or when it is empty
+    computed here; returned first), as contiguous copies: their vertex lists (CSR ``rptr,
+    ridx``), normals and shifted offsets.
     Built once per growth and shared by the fingers, so that each finger's
     :func:`finger_zones` reads them in sequence instead of gathering rows at random. With
     ``gather``, also every hull vertex's facets in that order (``vptr, vrows``, see
     :func:`vertex_rows`; ``deg``: each vertex's number of facets), else those are empty."""
-    by_room = facets_by_room(b, rho)
+    if len(by_room) == 0 and len(b) > 0:
+        by_room = _facets_by_room(b, rho)
     nf = len(by_room)
     rptr = np.zeros(nf + 1, dtype=np.int64)
     for t in range(nf):

@@ -72,6 +72,9 @@ GATHER_FACETS = 80_000
 #: resumable way (none of the point-contact references has one).
 FUSED_FACETS = 16_384
 
+#: An empty facet order: :func:`icr_opt._kernels.room_order` sorts the facets itself.
+_NO_ORDER = np.zeros(0, dtype=np.int64)
+
 #: ``progress(finger, visited, region_size, done)``; called from worker threads.
 ProgressFn = Callable[[int, int, int, bool], None]
 
@@ -115,13 +118,17 @@ class Prototype:
         (:func:`icr_opt._kernels.vertex_rows`), cached until :meth:`drop_room_order`. Region
         growth builds them once, before its threads start."""
         if "room" not in self._cache:
-            from ._kernels import room_order
+            from ._kernels import NUMPY_SORT_FACETS, room_order
 
             fv = self.gws.facet_vertex_incidence()
             gather = self.gws.n_facets <= GATHER_FACETS
+            known = self._cache.get("by_room")  # else sorted inside on small hulls
+            if known is None and len(self.gws.b) > NUMPY_SORT_FACETS:
+                known = self.facets_by_room()
             by_room, *room = room_order(
                 np.ascontiguousarray(self.gws.b, dtype=np.float64),
                 np.ascontiguousarray(self.zones.rho, dtype=np.float64),
+                _NO_ORDER if known is None else known,
                 fv.indptr.astype(np.int64), fv.indices,
                 np.ascontiguousarray(self.zones.A, dtype=np.float64),
                 self.gws.vertex_degrees(), gather,

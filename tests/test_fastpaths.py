@@ -53,6 +53,21 @@ def test_room_order_equals_the_numpy_order(nf, seed, kind):
     np.testing.assert_array_equal(got, _by_room_numpy(b, rho))
 
 
+@pytest.mark.parametrize("nf", [4096, 4097, 20000])
+def test_room_order_is_the_same_from_either_sort(nf: int) -> None:
+    """Past :data:`icr_opt._kernels.NUMPY_SORT_FACETS` facets the keys are sorted by numpy, below
+    it in compiled code: the same order either way (the keys are distinct), and the numpy
+    reference's; ties included."""
+    from icr_opt._kernels import _facets_by_room
+
+    rng = np.random.default_rng(nf)
+    b = rng.uniform(0.5, 2.0, nf)
+    rho = b - rng.integers(0, 50, nf) * 0.01  # many ties
+    got = facets_by_room(b, rho)
+    np.testing.assert_array_equal(got, _by_room_numpy(b, rho))
+    np.testing.assert_array_equal(got, _facets_by_room(b, rho))
+
+
 def _zone_fingers_numpy(pts: np.ndarray, patches: list[np.ndarray]) -> list[np.ndarray]:
     """The numpy zone lists that :func:`zone_fingers` replaced (``compute_search_zones``)."""
     n = int(max([pts.max(initial=-1)] + [int(np.max(p, initial=-1)) for p in patches])) + 1
