@@ -1000,9 +1000,7 @@ def edge_patches(indptr, indices, data, seeds, limit):  # type: ignore[no-untype
     dist = np.full(S, np.inf)
     done = np.zeros(S, dtype=np.bool_)
     touched = np.empty(S, dtype=np.int64)
-    # the heap holds at most one entry per edge looked at; it starts small and doubles (an
-    # array of every edge, 240 kB on a 2,500-vertex mesh, came from mmap on every call and cost
-    # more than the search itself)
+    # the heap holds at most one entry per edge looked at: it starts small and doubles
     heap_d = np.empty(64, dtype=np.float64)
     heap_v = np.empty(64, dtype=np.int64)
     ptr = np.zeros(n + 1, dtype=np.int64)
@@ -1175,8 +1173,8 @@ def _isolated(indptr, indices, data, V, seeds, r, edge):  # type: ignore[no-unty
     :func:`euclidean_patches` (the distance, computed the same way) measures it. Every other
     vertex is reached through a neighbour, so then no other vertex is in the patch. On the
     built-in cup's point contacts (r = 1-2 mm against edges of about 3 mm) this skips a
-    search whose set-up alone (arrays as long as the mesh) cost 7 us per BFS level, 250 of
-    the 850 us of the largest finger's growth."""
+    search whose set-up alone (arrays as long as the mesh) cost 5.8 us a call even for one
+    seed: one call per BFS level, 250 of the 850 us of the largest finger's growth."""
     for i in range(len(seeds)):
         s = seeds[i]
         for t in range(indptr[s], indptr[s + 1]):
