@@ -34,8 +34,12 @@ def zone_table(nz: int, K: int) -> np.ndarray:
     ``8 : 8 + K`` the last convex combination, ``8 + K`` whether there is one, ``9 + K`` the
     primitive wrench that last filled the zone, then the last Farkas vector (at most ``K``
     rows, see :func:`_farkas_misses`): ``10 + K : 10 + 2K`` its rows (zone-local) and
-    ``10 + 2K : 10 + 3K`` their weights (all 0: none)."""
-    return np.zeros((nz, 10 + 3 * K), dtype=np.float64)
+    ``10 + 2K : 10 + 3K`` their weights (all 0: none); last, ``10 + 3K : 10 + 4K``, the rows
+    that decided the zone's last LP-stage pair (zone-local, -1: none), which seed
+    :func:`_lazy_pair`'s next subset."""
+    table = np.zeros((nz, 10 + 4 * K), dtype=np.float64)
+    table[:, 10 + 3 * K :] = -1.0
+    return table
 
 
 #: Rows a fill confirmation reads between two looks at the zone centre's bound (see
@@ -62,12 +66,13 @@ def eval_pair(W, ZA, Zr, zptr, s, u, slack, mode, cen, suf):  # type: ignore[no-
     order = np.arange(nz)
     order[0] = u
     order[u] = 0
+    fw, iw, bw = lp_workspace(W.shape[1], zptr, Zr, False)  # no LP stage: not LP_INLINE
     test_candidates(
         W, ZA, Zr, zptr, slack, mode, seeds, pptr, seeds.copy(), row_of, code,
         np.full(nz, -1, dtype=np.int64), order, np.zeros(S, dtype=np.int64), 0,
         np.zeros((1, nz), dtype=np.bool_), np.zeros(1, dtype=np.bool_),
         np.zeros(6, dtype=np.int64), cen, suf, np.zeros(0, dtype=np.int64), -1.0,
-        np.zeros((1, 2), dtype=np.int64), np.zeros(1, dtype=np.bool_),
+        np.zeros((1, 2), dtype=np.int64), np.zeros(1, dtype=np.bool_), fw, iw, bw,
     )  # fmt: skip
     return code[0, u]
 
@@ -118,7 +123,7 @@ def _necessary(W, ZA, Zr, a0, a1, s, slack):  # type: ignore[no-untyped-def]
 @njit(cache=True, nogil=True)
 def test_candidates(  # type: ignore[no-untyped-def]
     W, ZA, Zr, zptr, slack, mode, seeds, pptr, pidx, row_of, code, witness, order, mark,
-    stamp, uncovered, dead, counts, cen, suf, Zf, band, pend, lp_filled,
+    stamp, uncovered, dead, counts, cen, suf, Zf, band, pend, lp_filled, fw, iw, bw,
 ):  # fmt: skip
     """Corollary-1 coverage of every candidate patch, with the cache of filled zones.
 
@@ -274,7 +279,7 @@ def test_candidates(  # type: ignore[no-untyped-def]
                 if hope:
                     filled, n_new = _lp_zone(
                         W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, pend,
-                        n_pend, counts, cen,
+                        n_pend, counts, cen, fw, iw, bw,
                     )  # fmt: skip
                     if n_new > n_pend:  # a solver must settle a pair: undecided
                         n_pend = n_new
@@ -843,7 +848,8 @@ def finger_state(S, nz, K, n_zone_rows):  # type: ignore[no-untyped-def]
     order = np.arange(nz)
     mark = np.zeros(S, dtype=np.int64)
     tested = np.zeros(2, dtype=np.int64)
-    cen = np.zeros((nz, 10 + 3 * K), dtype=np.float64)
+    cen = np.zeros((nz, 10 + 4 * K), dtype=np.float64)
+    cen[:, 10 + 3 * K :] = -1.0
     suf = np.empty(n_zone_rows, dtype=np.float64)
     visited = np.zeros(S, dtype=np.bool_)
     region = np.empty(S, dtype=np.int64)
@@ -1110,38 +1116,359 @@ def _farkas_misses(W, ZA, Zr, zptr, s, u, cen, K, band):  # type: ignore[no-unty
     return True
 
 
+#: Rows :func:`_lazy_pair` may gather, per wrench of a point, before it leaves the pair to
+#: :func:`inclusion_rows` (one row a round; the game's optimum has at most ``K`` basic rows).
+LAZY_ROWS_PER_WRENCH = 2
+
+
+@njit(cache=True, nogil=True)
+def lp_workspace(K, zptr, Zr, lp):  # type: ignore[no-untyped-def]
+    """Scratch arrays of the compiled LP stage (:func:`_lp_zone`, :func:`_lazy_pair`) for ``K``
+    wrenches a point and the zones ``zptr``, allocated once per growth (``lp``; else empty):
+    an allocation costs about as much as a scan of a zone's rows. ``(fw, iw, bw)``: floats
+    (the last ``nz`` each zone's largest ``|rho_t|``), integers (the last one a call
+    counter) and one stamp a zone row."""
+    nz = len(zptr) - 1
+    if not lp:
+        return np.zeros(0), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    cap = LAZY_ROWS_PER_WRENCH * K + 2
+    fw = np.empty(2 * cap * K + K * K + 2 * cap + 8 * K + 8 + nz, dtype=np.float64)
+    n = 1
+    for u in range(nz):
+        n = max(n, zptr[u + 1] - zptr[u])
+        zmax = 0.0
+        for t in range(zptr[u], zptr[u + 1]):
+            zmax = max(zmax, abs(Zr[t]))
+        fw[len(fw) - nz + u] = zmax
+    iw = np.zeros(cap + 2 * K + 2, dtype=np.int64)
+    bw = np.zeros(n, dtype=np.int64)
+    return fw, iw, bw
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _lazy_add(W, ZA, Zr, t, s, slack, shift, q, Cs, rs, Tc, Bi, dc, ds):  # type: ignore[no-untyped-def]
+    """Zone row ``t`` joins :func:`_lazy_pair`'s subset as its row ``q``: its ``K`` values
+    ``a_t . w_l``, the necessary test on it (False when every wrench misses the facet), and
+    its column of the game's tableau, ``B^-1 a`` with ``a_l = a_t . w_l - rho_t + shift``, and
+    reduced cost ``1 - c_B' B^-1 a = 1 + ds . a``."""
+    K = W.shape[1]
+    best = -np.inf
+    for l in range(K):
+        v = ZA[t, 0] * W[s, l, 0] + ZA[t, 1] * W[s, l, 1] + ZA[t, 2] * W[s, l, 2]
+        v = v + ZA[t, 3] * W[s, l, 3] + ZA[t, 4] * W[s, l, 4] + ZA[t, 5] * W[s, l, 5]
+        Cs[q, l] = v
+        if v - Zr[t] > best:
+            best = v - Zr[t]
+    if best < slack:
+        return False
+    rs[q] = Zr[t]
+    dn = 1.0
+    for l in range(K):
+        dn += ds[l] * (Cs[q, l] - rs[q] + shift)
+    for i in range(K):
+        acc = 0.0
+        for l in range(K):
+            acc += Bi[i, l] * (Cs[q, l] - rs[q] + shift)
+        Tc[i, q] = acc
+    dc[q] = dn
+    return True
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _lazy_simplex(q, cap, Tc, Bi, b, dc, ds, basis, col):  # type: ignore[no-untyped-def]
+    """:func:`_game_tableau`'s primal simplex on the dual of the game, from the current basis:
+    ``K`` tableau rows, the subset's ``q`` columns in ``Tc`` and the slacks' in ``Bi`` (basis
+    entries ``< cap`` are subset columns, ``cap + l`` slack ``l``). Dantzig's rule, Bland's
+    after repeated degenerate pivots. False when the pivot budget runs out."""
+    K = len(b)
+    bland = False
+    degenerate = 0
+    for _ in range(50 * (q + K)):
+        e = -1
+        best = 1e-12
+        for j in range(q):
+            if dc[j] > best:
+                e = j
+                if bland:
+                    break
+                best = dc[j]
+        if e < 0 or not bland:
+            for l in range(K):
+                if ds[l] > best:
+                    e = cap + l
+                    if bland:
+                        break
+                    best = ds[l]
+        if e < 0:
+            return True
+        for i in range(K):
+            col[i] = Tc[i, e] if e < cap else Bi[i, e - cap]
+        p = -1
+        ratio = np.inf
+        for i in range(K):
+            if col[i] > 1e-11:
+                r = b[i] / col[i]
+                if r < ratio - 1e-14 or (r <= ratio + 1e-14 and p >= 0 and basis[i] < basis[p]):
+                    ratio = r
+                    p = i
+        if p < 0:  # unbounded: impossible for a positive matrix; give up
+            return False
+        if ratio <= 1e-14:
+            degenerate += 1
+            if degenerate > 2 * K:
+                bland = True
+        piv = col[p]
+        for j in range(q):
+            Tc[p, j] /= piv
+        for l in range(K):
+            Bi[p, l] /= piv
+        b[p] /= piv
+        for i in range(K):
+            if i != p:
+                f = col[i]
+                if f != 0.0:
+                    for j in range(q):
+                        Tc[i, j] -= f * Tc[p, j]
+                    for l in range(K):
+                        Bi[i, l] -= f * Bi[p, l]
+                    b[i] -= f * b[p]
+        f = dc[e] if e < cap else ds[e - cap]
+        for j in range(q):
+            dc[j] -= f * Tc[p, j]
+        for l in range(K):
+            ds[l] -= f * Bi[p, l]
+        basis[p] = e
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, lam_out, far_out, fw, iw, bw):  # type: ignore[no-untyped-def]
+    """Proposition 1 for point ``s`` and zone ``u`` (rows ``a0 : a1``) by constraint generation
+    on the rows themselves, without :func:`inclusion_rows`'s pass (``K`` dot products on every
+    row).
+
+    The subset starts from the rows that decided the zone's last pair (``cen[u, 10 + 3K :]``,
+    see :func:`zone_table`): a neighbouring point is usually decided by the same facets. Each
+    round solves the game on the subset, which gives a convex combination ``lambda`` and a
+    mixed strategy ``y`` over the subset's rows, then reads the rows with the combined wrench
+    ``x = sum_l lambda_l w_l`` (one dot product a row; with an empty subset ``lambda`` is the
+    zone's last combination, else the centroid):
+
+    - ``x`` meets every facet: it is the witness (``FILLS``, the test
+      :func:`_combination_fills` makes);
+    - else the first facet ``x`` misses outside the subset joins it, with the necessary test
+      on that row (``MISSES`` when every wrench misses it);
+    - a subset's Farkas vector bounds the whole zone's value, so ``max_l sum_i y_i (a_i . w_l -
+      rho_i) < -band`` proves the pair missed (``LP_MISSES``, :func:`game_bounds`'s ``hi``).
+
+    The game is :func:`_game_tableau`'s simplex on its dual, kept from round to round: a new
+    row is a new column of the tableau (:func:`_lazy_add`), whose basis stays feasible, so a
+    round takes a pivot or two. The shift that makes the game's matrix positive is fixed for
+    the pair from ``|a_t| = 1``: ``a_t . w_l - rho_t >= -(|w_l|_1 + zmax)``, ``zmax`` the
+    zone's largest ``|rho_t|``. Every answer is one of :func:`inclusion_rows`'s certificates,
+    checked the same way; ``NEEDS_LP`` (no certificate within
+    :data:`LAZY_ROWS_PER_WRENCH` ``* K + 2`` rows) leaves the pair to it. The combination
+    goes to ``lam_out[:K]`` on ``FILLS``, the Farkas vector to ``far_out`` (as
+    :func:`inclusion_rows` writes it) on ``LP_MISSES``."""
+    K = W.shape[1]
+    cap = LAZY_ROWS_PER_WRENCH * K + 2
+    o = 0
+    Cs = fw[o : o + cap * K].reshape((cap, K))
+    o += cap * K
+    # the game's tableau: columns of the subset's rows (Tc) and of the slacks (Bi = B^-1)
+    Tc = fw[o : o + K * cap].reshape((K, cap))
+    o += K * cap
+    Bi = fw[o : o + K * K].reshape((K, K))
+    o += K * K
+    rs = fw[o : o + cap]
+    o += cap
+    dc = fw[o : o + cap]  # reduced costs of the subset's columns
+    o += cap
+    ds = fw[o : o + K]  # ... and of the slacks
+    o += K
+    b = fw[o : o + K]
+    o += K
+    lam = fw[o : o + K]
+    o += K
+    col = fw[o : o + K]
+    rows = iw[:cap]
+    basis = iw[cap : cap + K]
+    Bi[:, :] = 0.0
+    for l in range(K):
+        Bi[l, l] = 1.0
+        basis[l] = cap + l
+        b[l] = 1.0
+        ds[l] = 0.0
+    iw[-1] += 1  # this call's stamp: zone row t is in the subset when bw[t - a0] is it
+    stamp = iw[-1]
+    wmax = 0.0
+    for l in range(K):
+        acc = 0.0
+        for k in range(6):
+            acc += abs(W[s, l, k])
+        wmax = max(wmax, acc)
+    shift = 1.0 + 1.01 * (wmax + zmax)
+    seed = 10 + 3 * K
+    n = a1 - a0
+    q = 0
+    for i in range(K):  # the rows that decided the zone's last pair
+        r = int(cen[u, seed + i])
+        if r < 0:
+            break
+        if r >= n or bw[r] == stamp:
+            continue
+        if not _lazy_add(W, ZA, Zr, a0 + r, s, slack, shift, q, Cs, rs, Tc, Bi, dc, ds):
+            return MISSES  # the seed rows stay: this one first
+        rows[q] = r
+        bw[r] = stamp
+        q += 1
+    if q == 0:
+        have = cen[u, 8 + K] > 0.0
+        for l in range(K):
+            lam[l] = cen[u, 8 + l] if have else 1.0 / K
+    for _ in range(cap + 1):
+        if q > 0:
+            if not _lazy_simplex(q, cap, Tc, Bi, b, dc, ds, basis, col):
+                return NEEDS_LP
+            ytot = 0.0
+            for i in range(K):
+                if basis[i] < cap and b[i] > 0.0:
+                    ytot += b[i]
+            if not ytot > 0.0:
+                return NEEDS_LP
+            h = -np.inf
+            for l in range(K):
+                acc = 0.0
+                for i in range(K):
+                    if basis[i] < cap and b[i] > 0.0:
+                        j = basis[i]
+                        acc += b[i] * (Cs[j, l] - rs[j])
+                h = max(h, acc / ytot)
+            if h < -band:
+                far_out[:] = 0.0
+                j = 0
+                for i in range(K):
+                    if basis[i] < cap and b[i] > 0.0:
+                        far_out[j] = rows[basis[i]]
+                        far_out[K + j] = b[i] / ytot
+                        j += 1
+                _lazy_seeds(cen, u, seed, K, cap, basis, b, rows)
+                return LP_MISSES
+            for l in range(K):
+                x = -ds[l]
+                lam[l] = x if x > 0.0 else 0.0
+        tot = 0.0
+        for l in range(K):
+            tot += lam[l]
+        if not tot > 0.0:
+            return NEEDS_LP
+        x0 = x1 = x2 = x3 = x4 = x5 = 0.0
+        for l in range(K):
+            g = lam[l] / tot
+            if g != 0.0:
+                x0 += g * W[s, l, 0]
+                x1 += g * W[s, l, 1]
+                x2 += g * W[s, l, 2]
+                x3 += g * W[s, l, 3]
+                x4 += g * W[s, l, 4]
+                x5 += g * W[s, l, 5]
+        # the first facet x misses outside the subset joins it
+        missed = False
+        added = -1
+        for t in range(a0, a1):
+            v = ZA[t, 0] * x0 + ZA[t, 1] * x1 + ZA[t, 2] * x2
+            v = v + ZA[t, 3] * x3 + ZA[t, 4] * x4 + ZA[t, 5] * x5
+            if v < Zr[t]:
+                missed = True
+                if bw[t - a0] != stamp:
+                    added = t
+                    break
+        if not missed:  # every facet met: the witness
+            for l in range(K):
+                lam_out[l] = lam[l] / tot
+            if q > 0:
+                _lazy_seeds(cen, u, seed, K, cap, basis, b, rows)
+            return FILLS
+        if added < 0 or q == cap:  # missed only inside the subset, or too many rows
+            return NEEDS_LP
+        if not _lazy_add(W, ZA, Zr, added, s, slack, shift, q, Cs, rs, Tc, Bi, dc, ds):
+            cen[u, seed] = added - a0  # every wrench misses this facet: it leads next time
+            for i in range(1, K):
+                cen[u, seed + i] = -1.0
+            return MISSES
+        rows[q] = added - a0
+        bw[added - a0] = stamp
+        q += 1
+    return NEEDS_LP
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _lazy_seeds(cen, u, seed, K, cap, basis, b, rows):  # type: ignore[no-untyped-def]
+    """The subset rows basic in :func:`_lazy_pair`'s final game (at most ``K``) become zone
+    ``u``'s seed rows, the rest of them -1."""
+    j = 0
+    for i in range(K):
+        if basis[i] < cap and b[i] > 0.0:
+            cen[u, seed + j] = rows[basis[i]]
+            j += 1
+    for i in range(j, K):
+        cen[u, seed + i] = -1.0
+
+
 @njit(cache=True, nogil=True)
 def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, pend, n_pend,
-             counts, cen):  # fmt: skip
+             counts, cen, fw, iw, bw):  # fmt: skip
     """The LP stage of candidate ``c`` for zone ``u``, which no point of its patch fills by
     Corollary 1 (``exact``): some point's cone must meet the zone (Proposition 1), points in
     patch order, as :meth:`icr_opt.regions._FingerGrower._zone_fills` does. A pair decided here
-    (necessary test, witness or certificate: :func:`inclusion_rows`) is cached as ``LP_FILLS``
-    / ``LP_MISSES``; the first pair only a solver can settle goes to ``pend`` and leaves the
-    zone undecided. Returns ``(filled, n_pend)``.
+    (necessary test, witness or certificate) is cached as ``LP_FILLS`` / ``LP_MISSES``; the
+    first pair only a solver can settle goes to ``pend`` and leaves the zone undecided.
+    Returns ``(filled, n_pend)``.
 
-    Before all that, the convex combination that last met the zone (``cen[u, 8 : 8 + K]``, set
-    when ``cen[u, 8 + K] > 0``) is tried on the point's own wrenches: a neighbour's weights
-    usually serve, and meeting every facet proves the pair as the witnesses do, for one pass
-    over the zone's rows instead of its LP. Then the zone's last Farkas vector
-    (:func:`_farkas_misses`, at most ``K`` rows) may prove it missed, as a certificate."""
+    A pair is tried first against the zone's last Farkas vector (:func:`_farkas_misses`, at
+    most ``K`` rows: a neighbour's certificate often serves), then by :func:`_lazy_pair`
+    (constraint generation on the zone's rows, from the zone's last combination and the rows
+    that decided its last pair), and only when that finds no certificate by
+    :func:`inclusion_rows` (every row's ``K`` values, its witnesses and :func:`game_bounds`).
+    On the sphere's point contacts (310 LP-stage pairs, 4 fingers) the first two took the LP
+    stage from 5.2 to about 2 us a pair, with the same answers. ``fw, iw, bw``:
+    :func:`lp_workspace`."""
     K = W.shape[1]
-    lam = np.empty(K + 1, dtype=np.float64)
-    far = np.empty(2 * K, dtype=np.float64)
+    nz = len(zptr) - 1
+    o = len(fw) - nz - (4 * K + 2)  # the tail of the scratch floats (see lp_workspace)
+    lam = fw[o : o + K + 1]
+    far = fw[o + K + 1 : o + 3 * K + 1]
     for t in range(pptr[c], pptr[c + 1]):
         s = pidx[t]
         r = row_of[s]
         if code[r, u] != NEEDS_LP:
             continue
-        if cen[u, 8 + K] > 0.0 and _combination_fills(W, ZA, Zr, zptr, s, u, cen, K):
-            counts[4] += 1
-            code[r, u] = LP_FILLS
-            return True, n_pend
         if _farkas_misses(W, ZA, Zr, zptr, s, u, cen, K, band):
             counts[5] += 1
             code[r, u] = LP_MISSES
             continue
-        answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam, far)
+        answer = NEEDS_LP
+        if band >= 0.0:
+            answer = _lazy_pair(
+                W,
+                ZA,
+                Zr,
+                zptr[u],
+                zptr[u + 1],
+                fw[len(fw) - nz + u],
+                s,
+                slack,
+                band,
+                cen,
+                u,
+                lam,
+                far,
+                fw,
+                iw,
+                bw,
+            )
+        if answer == NEEDS_LP:
+            answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam, far)
         if answer == FILLS or answer == LP_FILLS:
             for l in range(K):
                 cen[u, 8 + l] = lam[l]
@@ -1229,6 +1556,7 @@ def grow(  # type: ignore[no-untyped-def]
     Returns ``(status, code, n_rows, pending)``; the region is ``region[:st[0]]`` (unsorted).
     """
     nz = len(order)
+    fw, iw, bw = lp_workspace(W.shape[1], zptr, Zr, mode == LP_INLINE)
     if st[4] == 0:
         st[4] = 1
         visited[start] = True
@@ -1277,7 +1605,7 @@ def grow(  # type: ignore[no-untyped-def]
             st[3], n_pend = test_candidates(
                 W, ZA, Zr, zptr, slack, mode, seeds, pptr, pidx, row_of, code, witness,
                 order, mark, st[3], uncovered, dead, counts, cen, suf, Zf, band, pend,
-                lp_filled,
+                lp_filled, fw, iw, bw,
             )  # fmt: skip
             for c in range(ns):
                 ok = True

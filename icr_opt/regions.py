@@ -74,6 +74,9 @@ FUSED_FACETS = 16_384
 
 #: An empty facet order: :func:`icr_opt._kernels.room_order` sorts the facets itself.
 _NO_ORDER = np.zeros(0, dtype=np.int64)
+#: The LP stage's scratch arrays (:func:`icr_opt._kernels.lp_workspace`) for a coverage test
+#: that runs no LP stage (any mode but ``LP_INLINE``).
+_NO_WORKSPACE = (np.zeros(0), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
 
 #: ``progress(finger, visited, region_size, done)``; called from worker threads.
 ProgressFn = Callable[[int, int, int, bool], None]
@@ -468,7 +471,7 @@ class _FingerGrower:
             self.W, self.ZA, self.Zr, self.zptr, float(tol.zone_slack), mode, Cv,
             pptr, pidx, self.row_of, self.code, self.witness, self.order, self.mark,
             self.stamp, uncovered, dead, self.counts, self.cen, self.suf, self.Zf, -1.0,
-            np.empty((0, 2), dtype=np.int64), np.zeros(len(Cv), dtype=bool),
+            np.empty((0, 2), dtype=np.int64), np.zeros(len(Cv), dtype=bool), *_NO_WORKSPACE,
         )  # fmt: skip
         passed = np.logical_not(uncovered.any(axis=1))
         self.stats.simple += int(passed.sum())

@@ -432,7 +432,7 @@ def test_lp_stage_farkas_vectors_prove_misses(beer_can_r5):
                     continue
                 y = far[K:]
                 assert y.min() >= 0 and abs(y.sum() - 1) < 1e-12 and (y > 0).sum() <= K
-                cen[u, 10 + K :] = far
+                cen[u, 10 + K : 10 + 3 * K] = far
                 assert _farkas_misses(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K, band)
                 proved += 1
                 break
@@ -608,3 +608,69 @@ def test_compiled_growth_reports_progress_as_the_level_loop(beer_can_r5, inclusi
         rb, _ = b._grow_levels(lambda *x: levels.append(x), 256)  # noqa: B023
         assert ra.tolist() == rb.tolist()
         assert compiled == levels and len(compiled) > 3 and compiled[-1][3], (f, inclusion)
+
+
+@pytest.mark.parametrize("model", ["beer_can", "sphere"])
+def test_lazy_lp_answers_are_certificates_that_agree_with_the_full_pass_and_highs(model):
+    # _lazy_pair (constraint generation on the zone's rows, seeded by the zone's last pair) on
+    # the pairs the LP stage gets (no primitive wrench fills the zone), points in order of
+    # distance from the finger's centre with one zone table per finger, as the growth keeps
+    # it: every answer is a certificate that holds by itself, agrees with inclusion_rows (the
+    # full pass and game_bounds) wherever that decides, and with HiGHS
+    from scipy.optimize import linprog
+
+    from icr_opt import _kernels as kern
+
+    LP_FILLS, LP_MISSES = kern.LP_FILLS, kern.LP_MISSES
+
+    v = _vector(model, 0.0)
+    p = build_prototype(
+        reference_surface(model), v["centers"], mu=v["mu"], cone_edges=v["cone_edges"],
+        patch_radius=0.0, tws_radius=v["tws_radius"],
+    )  # fmt: skip
+    band = 1e-5
+    seen = {FILLS: 0, MISSES: 0, LP_MISSES: 0, NEEDS_LP: 0}
+    V = p.surface.vertices
+    for f in range(len(p.centers)):
+        g = _FingerGrower(p, f, "exact", None, {})
+        K = g.W.shape[1]
+        fw, iw, bw = kern.lp_workspace(K, g.zptr, g.Zr, True)
+        cen = zone_table(g.nz, K)
+        near = np.argsort(np.linalg.norm(V - V[p.centers[f]], axis=1))[:120]
+        for s in near.tolist():
+            for u in range(g.nz):
+                rows = slice(g.zptr[u], g.zptr[u + 1])
+                C = g.ZA[rows] @ g.W[s].T  # (T, K): a_t . w_l
+                if (C >= g.Zr[rows, None]).all(axis=0).any():
+                    continue  # Corollary 1 fills it: not the LP stage's
+                lam, far = np.empty(K + 1), np.empty(2 * K)
+                a = kern._lazy_pair(
+                    g.W, g.ZA, g.Zr, g.zptr[u], g.zptr[u + 1], fw[len(fw) - g.nz + u], s, 0.0,
+                    band, cen, u, lam, far, fw, iw, bw,
+                )  # fmt: skip
+                b, _, _ = kern.inclusion_rows(
+                    g.W, g.ZA, g.Zr, g.Zf, g.zptr, s, u, 0.0, band, np.empty(K + 1),
+                    np.empty(2 * K),
+                )  # fmt: skip
+                seen[a] += 1
+                if a == NEEDS_LP:
+                    continue
+                lp = linprog(
+                    np.zeros(K), A_ub=-C, b_ub=-g.Zr[rows], A_eq=np.ones((1, K)), b_eq=[1.0],
+                    bounds=[(0, None)] * K, method="highs",
+                )  # fmt: skip
+                assert lp.status in (0, 2) and (lp.status == 0) == (a == FILLS), (f, s, u, a)
+                if a == FILLS:
+                    assert b in (FILLS, LP_FILLS, NEEDS_LP), (f, s, u)
+                    assert lam[:K].min() >= 0 and abs(lam[:K].sum() - 1) < 1e-12
+                    cen[u, 8 : 8 + K] = lam[:K]
+                    cen[u, 8 + K] = 1.0
+                    assert kern._combination_fills(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K)
+                elif a == MISSES:
+                    assert b == MISSES, (f, s, u)
+                else:
+                    assert b in (MISSES, LP_MISSES, NEEDS_LP), (f, s, u)
+                    cen[u, 10 + K : 10 + 3 * K] = far
+                    assert kern._farkas_misses(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K, band)
+    assert min(seen[FILLS], seen[MISSES], seen[LP_MISSES]) > 20, seen
+    assert seen[NEEDS_LP] <= 0.02 * sum(seen.values()), seen
