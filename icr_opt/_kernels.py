@@ -1146,69 +1146,98 @@ def lp_workspace(K, zptr, Zr, lp):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _lazy_add(W, ZA, Zr, t, s, slack, shift, q, Cs, rs, Tc, Bi, dc, ds):  # type: ignore[no-untyped-def]
+def _lazy_offsets(K, cap):  # type: ignore[no-untyped-def]
+    """Where :func:`_lazy_pair`'s arrays start in the scratch floats ``fw`` (row-major):
+    ``Cs`` (``cap x K``, the subset's values ``a_t . w_l``), ``Tc`` (``K x cap``, the tableau's
+    subset columns), ``Bi`` (``K x K``, its slack columns, ``B^-1``), ``rs`` (the subset's
+    offsets), ``dc`` and ``ds`` (reduced costs of the subset's columns and of the slacks),
+    ``b`` (basic values), ``lam``, ``col`` (a pivot column), ``lam_out`` (``K + 1``) and
+    ``far_out`` (``2 K``)."""
+    oC = 0
+    oT = oC + cap * K
+    oB = oT + K * cap
+    orr = oB + K * K
+    odc = orr + cap
+    ods = odc + cap
+    ob = ods + K
+    olam = ob + K
+    ocol = olam + K
+    olo = ocol + K
+    ofar = olo + K + 1
+    return oC, oT, oB, orr, odc, ods, ob, olam, ocol, olo, ofar
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _lazy_add(W, ZA, Zr, t, s, slack, shift, q, fw, cap):  # type: ignore[no-untyped-def]
     """Zone row ``t`` joins :func:`_lazy_pair`'s subset as its row ``q``: its ``K`` values
     ``a_t . w_l``, the necessary test on it (False when every wrench misses the facet), and
     its column of the game's tableau, ``B^-1 a`` with ``a_l = a_t . w_l - rho_t + shift``, and
     reduced cost ``1 - c_B' B^-1 a = 1 + ds . a``."""
     K = W.shape[1]
+    oC, oT, oB, orr, odc, ods, _, _, _, _, _ = _lazy_offsets(K, cap)
     best = -np.inf
+    c0 = oC + q * K
     for l in range(K):
         v = ZA[t, 0] * W[s, l, 0] + ZA[t, 1] * W[s, l, 1] + ZA[t, 2] * W[s, l, 2]
         v = v + ZA[t, 3] * W[s, l, 3] + ZA[t, 4] * W[s, l, 4] + ZA[t, 5] * W[s, l, 5]
-        Cs[q, l] = v
+        fw[c0 + l] = v
         if v - Zr[t] > best:
             best = v - Zr[t]
     if best < slack:
         return False
-    rs[q] = Zr[t]
+    fw[orr + q] = Zr[t]
+    off = shift - Zr[t]
     dn = 1.0
     for l in range(K):
-        dn += ds[l] * (Cs[q, l] - rs[q] + shift)
+        dn += fw[ods + l] * (fw[c0 + l] + off)
     for i in range(K):
         acc = 0.0
         for l in range(K):
-            acc += Bi[i, l] * (Cs[q, l] - rs[q] + shift)
-        Tc[i, q] = acc
-    dc[q] = dn
+            acc += fw[oB + i * K + l] * (fw[c0 + l] + off)
+        fw[oT + i * cap + q] = acc
+    fw[odc + q] = dn
     return True
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _lazy_simplex(q, cap, Tc, Bi, b, dc, ds, basis, col):  # type: ignore[no-untyped-def]
+def _lazy_simplex(K, q, cap, fw, iw):  # type: ignore[no-untyped-def]
     """:func:`_game_tableau`'s primal simplex on the dual of the game, from the current basis:
-    ``K`` tableau rows, the subset's ``q`` columns in ``Tc`` and the slacks' in ``Bi`` (basis
-    entries ``< cap`` are subset columns, ``cap + l`` slack ``l``). Dantzig's rule, Bland's
-    after repeated degenerate pivots. False when the pivot budget runs out."""
-    K = len(b)
+    ``K`` tableau rows, the subset's ``q`` columns (``Tc``) and the slacks' (``Bi``), in the
+    scratch floats (:func:`_lazy_offsets`); the basis is ``iw[cap : cap + K]`` (entries
+    ``< cap`` are subset columns, ``cap + l`` slack ``l``). Dantzig's rule, Bland's after
+    repeated degenerate pivots. False when the pivot budget runs out."""
+    _, oT, oB, _, odc, ods, ob, _, ocol, _, _ = _lazy_offsets(K, cap)
     bland = False
     degenerate = 0
     for _ in range(50 * (q + K)):
         e = -1
         best = 1e-12
         for j in range(q):
-            if dc[j] > best:
+            if fw[odc + j] > best:
                 e = j
                 if bland:
                     break
-                best = dc[j]
+                best = fw[odc + j]
         if e < 0 or not bland:
             for l in range(K):
-                if ds[l] > best:
+                if fw[ods + l] > best:
                     e = cap + l
                     if bland:
                         break
-                    best = ds[l]
+                    best = fw[ods + l]
         if e < 0:
             return True
         for i in range(K):
-            col[i] = Tc[i, e] if e < cap else Bi[i, e - cap]
+            fw[ocol + i] = fw[oT + i * cap + e] if e < cap else fw[oB + i * K + e - cap]
         p = -1
         ratio = np.inf
         for i in range(K):
-            if col[i] > 1e-11:
-                r = b[i] / col[i]
-                if r < ratio - 1e-14 or (r <= ratio + 1e-14 and p >= 0 and basis[i] < basis[p]):
+            ci = fw[ocol + i]
+            if ci > 1e-11:
+                r = fw[ob + i] / ci
+                if r < ratio - 1e-14 or (
+                    r <= ratio + 1e-14 and p >= 0 and iw[cap + i] < iw[cap + p]
+                ):
                     ratio = r
                     p = i
         if p < 0:  # unbounded: impossible for a positive matrix; give up
@@ -1217,32 +1246,32 @@ def _lazy_simplex(q, cap, Tc, Bi, b, dc, ds, basis, col):  # type: ignore[no-unt
             degenerate += 1
             if degenerate > 2 * K:
                 bland = True
-        piv = col[p]
+        piv = fw[ocol + p]
         for j in range(q):
-            Tc[p, j] /= piv
+            fw[oT + p * cap + j] /= piv
         for l in range(K):
-            Bi[p, l] /= piv
-        b[p] /= piv
+            fw[oB + p * K + l] /= piv
+        fw[ob + p] /= piv
         for i in range(K):
             if i != p:
-                f = col[i]
+                f = fw[ocol + i]
                 if f != 0.0:
                     for j in range(q):
-                        Tc[i, j] -= f * Tc[p, j]
+                        fw[oT + i * cap + j] -= f * fw[oT + p * cap + j]
                     for l in range(K):
-                        Bi[i, l] -= f * Bi[p, l]
-                    b[i] -= f * b[p]
-        f = dc[e] if e < cap else ds[e - cap]
+                        fw[oB + i * K + l] -= f * fw[oB + p * K + l]
+                    fw[ob + i] -= f * fw[ob + p]
+        f = fw[odc + e] if e < cap else fw[ods + e - cap]
         for j in range(q):
-            dc[j] -= f * Tc[p, j]
+            fw[odc + j] -= f * fw[oT + p * cap + j]
         for l in range(K):
-            ds[l] -= f * Bi[p, l]
-        basis[p] = e
+            fw[ods + l] -= f * fw[oB + p * K + l]
+        iw[cap + p] = e
     return False
 
 
 @njit(cache=True, nogil=True)
-def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, lam_out, far_out, fw, iw, bw):  # type: ignore[no-untyped-def]
+def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # type: ignore[no-untyped-def]
     """Proposition 1 for point ``s`` and zone ``u`` (rows ``a0 : a1``) by constraint generation
     on the rows themselves, without :func:`inclusion_rows`'s pass (``K`` dot products on every
     row).
@@ -1268,37 +1297,21 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, lam_out, far_out
     zone's largest ``|rho_t|``. Every answer is one of :func:`inclusion_rows`'s certificates,
     checked the same way; ``NEEDS_LP`` (no certificate within
     :data:`LAZY_ROWS_PER_WRENCH` ``* K + 2`` rows) leaves the pair to it. The combination
-    goes to ``lam_out[:K]`` on ``FILLS``, the Farkas vector to ``far_out`` (as
-    :func:`inclusion_rows` writes it) on ``LP_MISSES``."""
+    goes to the scratch floats at :func:`_lazy_offsets`'s ``lam_out`` on ``FILLS``, the
+    Farkas vector (as :func:`inclusion_rows` writes it) at ``far_out`` on ``LP_MISSES``.
+
+    The scratch arrays (:func:`lp_workspace`) are read by offset, not through views of them:
+    a dozen views cost 0.13-0.4 us a call, as much as a scan of the zone."""
     K = W.shape[1]
     cap = LAZY_ROWS_PER_WRENCH * K + 2
-    o = 0
-    Cs = fw[o : o + cap * K].reshape((cap, K))
-    o += cap * K
-    # the game's tableau: columns of the subset's rows (Tc) and of the slacks (Bi = B^-1)
-    Tc = fw[o : o + K * cap].reshape((K, cap))
-    o += K * cap
-    Bi = fw[o : o + K * K].reshape((K, K))
-    o += K * K
-    rs = fw[o : o + cap]
-    o += cap
-    dc = fw[o : o + cap]  # reduced costs of the subset's columns
-    o += cap
-    ds = fw[o : o + K]  # ... and of the slacks
-    o += K
-    b = fw[o : o + K]
-    o += K
-    lam = fw[o : o + K]
-    o += K
-    col = fw[o : o + K]
-    rows = iw[:cap]
-    basis = iw[cap : cap + K]
-    Bi[:, :] = 0.0
+    oC, _, oB, orr, _, ods, ob, olam, _, olo, ofar = _lazy_offsets(K, cap)
+    for i in range(K * K):
+        fw[oB + i] = 0.0
     for l in range(K):
-        Bi[l, l] = 1.0
-        basis[l] = cap + l
-        b[l] = 1.0
-        ds[l] = 0.0
+        fw[oB + l * K + l] = 1.0
+        iw[cap + l] = cap + l  # the basis: the slacks
+        fw[ob + l] = 1.0
+        fw[ods + l] = 0.0
     iw[-1] += 1  # this call's stamp: zone row t is in the subset when bw[t - a0] is it
     stamp = iw[-1]
     wmax = 0.0
@@ -1317,54 +1330,55 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, lam_out, far_out
             break
         if r >= n or bw[r] == stamp:
             continue
-        if not _lazy_add(W, ZA, Zr, a0 + r, s, slack, shift, q, Cs, rs, Tc, Bi, dc, ds):
+        if not _lazy_add(W, ZA, Zr, a0 + r, s, slack, shift, q, fw, cap):
             return MISSES  # the seed rows stay: this one first
-        rows[q] = r
+        iw[q] = r
         bw[r] = stamp
         q += 1
     if q == 0:
         have = cen[u, 8 + K] > 0.0
         for l in range(K):
-            lam[l] = cen[u, 8 + l] if have else 1.0 / K
+            fw[olam + l] = cen[u, 8 + l] if have else 1.0 / K
     for _ in range(cap + 1):
         if q > 0:
-            if not _lazy_simplex(q, cap, Tc, Bi, b, dc, ds, basis, col):
+            if not _lazy_simplex(K, q, cap, fw, iw):
                 return NEEDS_LP
             ytot = 0.0
             for i in range(K):
-                if basis[i] < cap and b[i] > 0.0:
-                    ytot += b[i]
+                if iw[cap + i] < cap and fw[ob + i] > 0.0:
+                    ytot += fw[ob + i]
             if not ytot > 0.0:
                 return NEEDS_LP
             h = -np.inf
             for l in range(K):
                 acc = 0.0
                 for i in range(K):
-                    if basis[i] < cap and b[i] > 0.0:
-                        j = basis[i]
-                        acc += b[i] * (Cs[j, l] - rs[j])
+                    j = iw[cap + i]
+                    if j < cap and fw[ob + i] > 0.0:
+                        acc += fw[ob + i] * (fw[oC + j * K + l] - fw[orr + j])
                 h = max(h, acc / ytot)
             if h < -band:
-                far_out[:] = 0.0
+                for i in range(2 * K):
+                    fw[ofar + i] = 0.0
                 j = 0
                 for i in range(K):
-                    if basis[i] < cap and b[i] > 0.0:
-                        far_out[j] = rows[basis[i]]
-                        far_out[K + j] = b[i] / ytot
+                    if iw[cap + i] < cap and fw[ob + i] > 0.0:
+                        fw[ofar + j] = iw[iw[cap + i]]
+                        fw[ofar + K + j] = fw[ob + i] / ytot
                         j += 1
-                _lazy_seeds(cen, u, seed, K, cap, basis, b, rows)
+                _lazy_seeds(cen, u, seed, K, cap, fw, iw)
                 return LP_MISSES
             for l in range(K):
-                x = -ds[l]
-                lam[l] = x if x > 0.0 else 0.0
+                x = -fw[ods + l]
+                fw[olam + l] = x if x > 0.0 else 0.0
         tot = 0.0
         for l in range(K):
-            tot += lam[l]
+            tot += fw[olam + l]
         if not tot > 0.0:
             return NEEDS_LP
         x0 = x1 = x2 = x3 = x4 = x5 = 0.0
         for l in range(K):
-            g = lam[l] / tot
+            g = fw[olam + l] / tot
             if g != 0.0:
                 x0 += g * W[s, l, 0]
                 x1 += g * W[s, l, 1]
@@ -1385,31 +1399,32 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, lam_out, far_out
                     break
         if not missed:  # every facet met: the witness
             for l in range(K):
-                lam_out[l] = lam[l] / tot
+                fw[olo + l] = fw[olam + l] / tot
             if q > 0:
-                _lazy_seeds(cen, u, seed, K, cap, basis, b, rows)
+                _lazy_seeds(cen, u, seed, K, cap, fw, iw)
             return FILLS
         if added < 0 or q == cap:  # missed only inside the subset, or too many rows
             return NEEDS_LP
-        if not _lazy_add(W, ZA, Zr, added, s, slack, shift, q, Cs, rs, Tc, Bi, dc, ds):
+        if not _lazy_add(W, ZA, Zr, added, s, slack, shift, q, fw, cap):
             cen[u, seed] = added - a0  # every wrench misses this facet: it leads next time
             for i in range(1, K):
                 cen[u, seed + i] = -1.0
             return MISSES
-        rows[q] = added - a0
+        iw[q] = added - a0
         bw[added - a0] = stamp
         q += 1
     return NEEDS_LP
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _lazy_seeds(cen, u, seed, K, cap, basis, b, rows):  # type: ignore[no-untyped-def]
+def _lazy_seeds(cen, u, seed, K, cap, fw, iw):  # type: ignore[no-untyped-def]
     """The subset rows basic in :func:`_lazy_pair`'s final game (at most ``K``) become zone
     ``u``'s seed rows, the rest of them -1."""
+    ob = _lazy_offsets(K, cap)[6]
     j = 0
     for i in range(K):
-        if basis[i] < cap and b[i] > 0.0:
-            cen[u, seed + j] = rows[basis[i]]
+        if iw[cap + i] < cap and fw[ob + i] > 0.0:
+            cen[u, seed + j] = iw[iw[cap + i]]
             j += 1
     for i in range(j, K):
         cen[u, seed + i] = -1.0
@@ -1435,9 +1450,7 @@ def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, p
     :func:`lp_workspace`."""
     K = W.shape[1]
     nz = len(zptr) - 1
-    o = len(fw) - nz - (4 * K + 2)  # the tail of the scratch floats (see lp_workspace)
-    lam = fw[o : o + K + 1]
-    far = fw[o + K + 1 : o + 3 * K + 1]
+    olo, ofar = _lazy_offsets(K, LAZY_ROWS_PER_WRENCH * K + 2)[9:]
     for t in range(pptr[c], pptr[c + 1]):
         s = pidx[t]
         r = row_of[s]
@@ -1449,33 +1462,21 @@ def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, p
             continue
         answer = NEEDS_LP
         if band >= 0.0:
+            zmax = fw[len(fw) - nz + u]
             answer = _lazy_pair(
-                W,
-                ZA,
-                Zr,
-                zptr[u],
-                zptr[u + 1],
-                fw[len(fw) - nz + u],
-                s,
-                slack,
-                band,
-                cen,
-                u,
-                lam,
-                far,
-                fw,
-                iw,
-                bw,
+                W, ZA, Zr, zptr[u], zptr[u + 1], zmax, s, slack, band, cen, u, fw, iw, bw
             )
         if answer == NEEDS_LP:
+            lam = fw[olo : olo + K + 1]
+            far = fw[ofar : ofar + 2 * K]
             answer, _C, _rho = inclusion_rows(W, ZA, Zr, Zf, zptr, s, u, slack, band, lam, far)
         if answer == FILLS or answer == LP_FILLS:
             for l in range(K):
-                cen[u, 8 + l] = lam[l]
+                cen[u, 8 + l] = fw[olo + l]
             cen[u, 8 + K] = 1.0
         elif answer == LP_MISSES:
             for i in range(2 * K):
-                cen[u, 10 + K + i] = far[i]
+                cen[u, 10 + K + i] = fw[ofar + i]
         if answer == NEEDS_LP:
             pend[n_pend, 0] = s
             pend[n_pend, 1] = u

@@ -635,6 +635,7 @@ def test_lazy_lp_answers_are_certificates_that_agree_with_the_full_pass_and_high
         g = _FingerGrower(p, f, "exact", None, {})
         K = g.W.shape[1]
         fw, iw, bw = kern.lp_workspace(K, g.zptr, g.Zr, True)
+        olo, ofar = kern._lazy_offsets(K, kern.LAZY_ROWS_PER_WRENCH * K + 2)[9:]
         cen = zone_table(g.nz, K)
         near = np.argsort(np.linalg.norm(V - V[p.centers[f]], axis=1))[:120]
         for s in near.tolist():
@@ -643,11 +644,11 @@ def test_lazy_lp_answers_are_certificates_that_agree_with_the_full_pass_and_high
                 C = g.ZA[rows] @ g.W[s].T  # (T, K): a_t . w_l
                 if (C >= g.Zr[rows, None]).all(axis=0).any():
                     continue  # Corollary 1 fills it: not the LP stage's
-                lam, far = np.empty(K + 1), np.empty(2 * K)
                 a = kern._lazy_pair(
                     g.W, g.ZA, g.Zr, g.zptr[u], g.zptr[u + 1], fw[len(fw) - g.nz + u], s, 0.0,
-                    band, cen, u, lam, far, fw, iw, bw,
+                    band, cen, u, fw, iw, bw,
                 )  # fmt: skip
+                lam, far = fw[olo : olo + K], fw[ofar : ofar + 2 * K]
                 b, _, _ = kern.inclusion_rows(
                     g.W, g.ZA, g.Zr, g.Zf, g.zptr, s, u, 0.0, band, np.empty(K + 1),
                     np.empty(2 * K),
@@ -662,8 +663,8 @@ def test_lazy_lp_answers_are_certificates_that_agree_with_the_full_pass_and_high
                 assert lp.status in (0, 2) and (lp.status == 0) == (a == FILLS), (f, s, u, a)
                 if a == FILLS:
                     assert b in (FILLS, LP_FILLS, NEEDS_LP), (f, s, u)
-                    assert lam[:K].min() >= 0 and abs(lam[:K].sum() - 1) < 1e-12
-                    cen[u, 8 : 8 + K] = lam[:K]
+                    assert lam.min() >= 0 and abs(lam.sum() - 1) < 1e-12
+                    cen[u, 8 : 8 + K] = lam
                     cen[u, 8 + K] = 1.0
                     assert kern._combination_fills(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K)
                 elif a == MISSES:
