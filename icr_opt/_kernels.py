@@ -1276,8 +1276,11 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
     on the rows themselves, without :func:`inclusion_rows`'s pass (``K`` dot products on every
     row).
 
-    The subset starts from the rows that decided the zone's last pair (``cen[u, 10 + 3K :]``,
-    see :func:`zone_table`): a neighbouring point is usually decided by the same facets. Each
+    First the zone's last convex combination (``cen[u, 8 : 8 + K]``) is tried on the point's
+    own wrenches, reading rows until one is missed: a neighbour's weights often serve (the
+    witness, ``FILLS``). Otherwise the subset starts from the facet it missed and the rows that
+    decided the zone's last pair (``cen[u, 10 + 3K :]``, see :func:`zone_table`): a
+    neighbouring point is usually decided by the same facets. Each
     round solves the game on the subset, which gives a convex combination ``lambda`` and a
     mixed strategy ``y`` over the subset's rows, then reads the rows with the combined wrench
     ``x = sum_l lambda_l w_l`` (one dot product a row; with an empty subset ``lambda`` is the
@@ -1324,7 +1327,34 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
     seed = 10 + 3 * K
     n = a1 - a0
     q = 0
-    for i in range(K):  # the rows that decided the zone's last pair
+    first = -1  # the first facet the zone's last combination misses
+    if cen[u, 8 + K] > 0.0:
+        x0 = x1 = x2 = x3 = x4 = x5 = 0.0
+        for l in range(K):
+            g = cen[u, 8 + l]
+            if g != 0.0:
+                x0 += g * W[s, l, 0]
+                x1 += g * W[s, l, 1]
+                x2 += g * W[s, l, 2]
+                x3 += g * W[s, l, 3]
+                x4 += g * W[s, l, 4]
+                x5 += g * W[s, l, 5]
+        for t in range(a0, a1):
+            v = ZA[t, 0] * x0 + ZA[t, 1] * x1 + ZA[t, 2] * x2
+            v = v + ZA[t, 3] * x3 + ZA[t, 4] * x4 + ZA[t, 5] * x5
+            if v < Zr[t]:
+                first = t - a0
+                break
+        if first < 0:  # it meets every facet: the witness, as the neighbour's
+            for l in range(K):
+                fw[olo + l] = cen[u, 8 + l]
+            return FILLS
+    for i in range(K + 1):  # that facet, and the rows that decided the zone's last pair
+        r = first if i == 0 else int(cen[u, seed + i - 1])
+        if r < 0:
+            if i == 0:
+                continue
+            break
         r = int(cen[u, seed + i])
         if r < 0:
             break
