@@ -1071,21 +1071,26 @@ DONE, PENDING, LEVEL = 0, 1, 2
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _combination_fills(W, ZA, Zr, zptr, s, u, cen, K):  # type: ignore[no-untyped-def]
-    """Whether the combination ``cen[u, 8 : 8 + K]`` of point ``s``'s wrenches meets every
-    facet of zone ``u`` (rows tightest first, so a miss usually shows at once)."""
-    w = np.zeros(6, dtype=np.float64)
+def _combination_miss(W, ZA, Zr, a0, a1, s, cen, u, K):  # type: ignore[no-untyped-def]
+    """The first facet of zone ``u`` (rows ``a0 : a1``; returned zone-local) that the
+    combination ``cen[u, 8 : 8 + K]`` of point ``s``'s wrenches misses, or -1 when it meets
+    every one (the witness). Rows are tightest first, so a miss usually shows at once."""
+    x0 = x1 = x2 = x3 = x4 = x5 = 0.0
     for l in range(K):
-        x = cen[u, 8 + l]
-        if x != 0.0:
-            for k in range(6):
-                w[k] += x * W[s, l, k]
-    for t in range(zptr[u], zptr[u + 1]):
-        v = ZA[t, 0] * w[0] + ZA[t, 1] * w[1] + ZA[t, 2] * w[2]
-        v = v + ZA[t, 3] * w[3] + ZA[t, 4] * w[4] + ZA[t, 5] * w[5]
+        g = cen[u, 8 + l]
+        if g != 0.0:
+            x0 += g * W[s, l, 0]
+            x1 += g * W[s, l, 1]
+            x2 += g * W[s, l, 2]
+            x3 += g * W[s, l, 3]
+            x4 += g * W[s, l, 4]
+            x5 += g * W[s, l, 5]
+    for t in range(a0, a1):
+        v = ZA[t, 0] * x0 + ZA[t, 1] * x1 + ZA[t, 2] * x2
+        v = v + ZA[t, 3] * x3 + ZA[t, 4] * x4 + ZA[t, 5] * x5
         if v < Zr[t]:
-            return False
-    return True
+            return t - a0
+    return -1
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -1287,7 +1292,7 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
     zone's last combination, else the centroid):
 
     - ``x`` meets every facet: it is the witness (``FILLS``, the test
-      :func:`_combination_fills` makes);
+      :func:`_combination_miss` makes);
     - else the first facet ``x`` misses outside the subset joins it, with the necessary test
       on that row (``MISSES`` when every wrench misses it);
     - a subset's Farkas vector bounds the whole zone's value, so ``max_l sum_i y_i (a_i . w_l -
@@ -1329,22 +1334,7 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
     q = 0
     first = -1  # the first facet the zone's last combination misses
     if cen[u, 8 + K] > 0.0:
-        x0 = x1 = x2 = x3 = x4 = x5 = 0.0
-        for l in range(K):
-            g = cen[u, 8 + l]
-            if g != 0.0:
-                x0 += g * W[s, l, 0]
-                x1 += g * W[s, l, 1]
-                x2 += g * W[s, l, 2]
-                x3 += g * W[s, l, 3]
-                x4 += g * W[s, l, 4]
-                x5 += g * W[s, l, 5]
-        for t in range(a0, a1):
-            v = ZA[t, 0] * x0 + ZA[t, 1] * x1 + ZA[t, 2] * x2
-            v = v + ZA[t, 3] * x3 + ZA[t, 4] * x4 + ZA[t, 5] * x5
-            if v < Zr[t]:
-                first = t - a0
-                break
+        first = _combination_miss(W, ZA, Zr, a0, a1, s, cen, u, K)
         if first < 0:  # it meets every facet: the witness, as the neighbour's
             for l in range(K):
                 fw[olo + l] = cen[u, 8 + l]

@@ -377,11 +377,11 @@ def test_game_bounds_best_combination_meets_lo():
 
 def test_lp_stage_combinations_are_witnesses(beer_can_r5):
     # every pair inclusion_rows proves filled hands back its combination, which meets every
-    # facet of the zone, and the stage's first try (_combination_fills) accepts it
-    from icr_opt._kernels import FILLS, LP_FILLS, _combination_fills, inclusion_rows
+    # facet of the zone, and the stage's first try (_combination_miss) accepts it
+    from icr_opt._kernels import FILLS, LP_FILLS, _combination_miss, inclusion_rows
 
     _, p = _beer_can(0.0, beer_can_r5)
-    seen = 0
+    seen = missed = 0
     for f in range(len(p.centers)):
         g = _FingerGrower(p, f, "exact", None, {})
         K = g.W.shape[1]
@@ -401,9 +401,18 @@ def test_lp_stage_combinations_are_witnesses(beer_can_r5):
                 cen = zone_table(g.nz, K)
                 cen[u, 8 : 8 + K] = lam[:K]
                 cen[u, 8 + K] = 1.0
+                a0, a1 = g.zptr[u], g.zptr[u + 1]
                 if (g.ZA[rows] @ w - g.Zr[rows] > 1e-12).all():
-                    assert _combination_fills(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K)
-    assert seen > 10
+                    assert _combination_miss(g.W, g.ZA, g.Zr, a0, a1, s, cen, u, K) == -1
+                # on a neighbouring point the same weights: the first facet they miss
+                s2 = (s + 1) % len(p.surface.vertices)
+                m = g.ZA[rows] @ (lam[:K] @ g.W[s2]) - g.Zr[rows]
+                if np.abs(m).min() > 1e-12:
+                    want = int(np.argmax(m < 0)) if (m < 0).any() else -1
+                    got = _combination_miss(g.W, g.ZA, g.Zr, a0, a1, s2, cen, u, K)
+                    assert got == want, (f, s2, u)
+                    missed += want >= 0
+    assert seen > 10 and missed > 10
 
 
 def test_lp_stage_farkas_vectors_prove_misses(beer_can_r5):
@@ -666,7 +675,8 @@ def test_lazy_lp_answers_are_certificates_that_agree_with_the_full_pass_and_high
                     assert lam.min() >= 0 and abs(lam.sum() - 1) < 1e-12
                     cen[u, 8 : 8 + K] = lam
                     cen[u, 8 + K] = 1.0
-                    assert kern._combination_fills(g.W, g.ZA, g.Zr, g.zptr, s, u, cen, K)
+                    a0, a1 = g.zptr[u], g.zptr[u + 1]
+                    assert kern._combination_miss(g.W, g.ZA, g.Zr, a0, a1, s, cen, u, K) == -1
                 elif a == MISSES:
                     assert b == MISSES, (f, s, u)
                 else:
