@@ -1345,9 +1345,6 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
             if i == 0:
                 continue
             break
-        r = int(cen[u, seed + i])
-        if r < 0:
-            break
         if r >= n or bw[r] == stamp:
             continue
         if not _lazy_add(W, ZA, Zr, a0 + r, s, slack, shift, q, fw, cap):
