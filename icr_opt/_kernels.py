@@ -1071,13 +1071,11 @@ DONE, PENDING, LEVEL = 0, 1, 2
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _combination_miss(W, ZA, Zr, a0, a1, s, cen, u, K):  # type: ignore[no-untyped-def]
-    """The first facet of zone ``u`` (rows ``a0 : a1``; returned zone-local) that the
-    combination ``cen[u, 8 : 8 + K]`` of point ``s``'s wrenches misses, or -1 when it meets
-    every one (the witness). Rows are tightest first, so a miss usually shows at once."""
+def _combine(W, s, c, o, K, tot):  # type: ignore[no-untyped-def]
+    """The combined wrench ``sum_l (c[o + l] / tot) w_l`` of point ``s``, as six numbers."""
     x0 = x1 = x2 = x3 = x4 = x5 = 0.0
     for l in range(K):
-        g = cen[u, 8 + l]
+        g = c[o + l] / tot
         if g != 0.0:
             x0 += g * W[s, l, 0]
             x1 += g * W[s, l, 1]
@@ -1085,6 +1083,15 @@ def _combination_miss(W, ZA, Zr, a0, a1, s, cen, u, K):  # type: ignore[no-untyp
             x3 += g * W[s, l, 3]
             x4 += g * W[s, l, 4]
             x5 += g * W[s, l, 5]
+    return x0, x1, x2, x3, x4, x5
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _combination_miss(W, ZA, Zr, a0, a1, s, cen, u, K):  # type: ignore[no-untyped-def]
+    """The first facet of zone ``u`` (rows ``a0 : a1``; returned zone-local) that the
+    combination ``cen[u, 8 : 8 + K]`` of point ``s``'s wrenches misses, or -1 when it meets
+    every one (the witness). Rows are tightest first, so a miss usually shows at once."""
+    x0, x1, x2, x3, x4, x5 = _combine(W, s, cen[u], 8, K, 1.0)
     for t in range(a0, a1):
         v = ZA[t, 0] * x0 + ZA[t, 1] * x1 + ZA[t, 2] * x2
         v = v + ZA[t, 3] * x3 + ZA[t, 4] * x4 + ZA[t, 5] * x5
@@ -1393,16 +1400,7 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
             tot += fw[olam + l]
         if not tot > 0.0:
             return NEEDS_LP
-        x0 = x1 = x2 = x3 = x4 = x5 = 0.0
-        for l in range(K):
-            g = fw[olam + l] / tot
-            if g != 0.0:
-                x0 += g * W[s, l, 0]
-                x1 += g * W[s, l, 1]
-                x2 += g * W[s, l, 2]
-                x3 += g * W[s, l, 3]
-                x4 += g * W[s, l, 4]
-                x5 += g * W[s, l, 5]
+        x0, x1, x2, x3, x4, x5 = _combine(W, s, fw, olam, K, tot)
         # the first facet x misses outside the subset joins it
         missed = False
         added = -1
