@@ -1373,25 +1373,28 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
                     ytot += fw[ob + i]
             if not ytot > 0.0:
                 return NEEDS_LP
-            h = -np.inf
-            for l in range(K):
-                acc = 0.0
-                for i in range(K):
-                    j = iw[cap + i]
-                    if j < cap and fw[ob + i] > 0.0:
-                        acc += fw[ob + i] * (fw[oC + j * K + l] - fw[orr + j])
-                h = max(h, acc / ytot)
-            if h < -band:
-                for i in range(2 * K):
-                    fw[ofar + i] = 0.0
-                j = 0
-                for i in range(K):
-                    if iw[cap + i] < cap and fw[ob + i] > 0.0:
-                        fw[ofar + j] = iw[iw[cap + i]]
-                        fw[ofar + K + j] = fw[ob + i] / ytot
-                        j += 1
-                _lazy_seeds(cen, u, seed, K, cap, fw, iw)
-                return LP_MISSES
+            # y can prove a miss only if the subset's game is worth less than -band: 1 / ytot
+            # is the shifted game's value (h, evaluated below, bounds it from above)
+            if 1.0 / ytot - shift < -0.5 * band:
+                h = -np.inf
+                for l in range(K):
+                    acc = 0.0
+                    for i in range(K):
+                        j = iw[cap + i]
+                        if j < cap and fw[ob + i] > 0.0:
+                            acc += fw[ob + i] * (fw[oC + j * K + l] - fw[orr + j])
+                    h = max(h, acc / ytot)
+                if h < -band:
+                    for i in range(2 * K):
+                        fw[ofar + i] = 0.0
+                    j = 0
+                    for i in range(K):
+                        if iw[cap + i] < cap and fw[ob + i] > 0.0:
+                            fw[ofar + j] = iw[iw[cap + i]]
+                            fw[ofar + K + j] = fw[ob + i] / ytot
+                            j += 1
+                    _lazy_seeds(cen, u, seed, K, cap, fw, iw)
+                    return LP_MISSES
             for l in range(K):
                 x = -fw[ods + l]
                 fw[olam + l] = x if x > 0.0 else 0.0
