@@ -1355,7 +1355,9 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
         if r >= n or bw[r] == stamp:
             continue
         if not _lazy_add(W, ZA, Zr, a0 + r, s, slack, shift, q, fw, cap):
-            return MISSES  # the seed rows stay: this one first
+            if i == 0:  # every wrench misses the facet the last combination missed: it leads
+                _lazy_lead(cen, u, seed, K, r)
+            return MISSES  # (a seed row: the seeds stay)
         iw[q] = r
         bw[r] = stamp
         q += 1
@@ -1424,14 +1426,21 @@ def _lazy_pair(W, ZA, Zr, a0, a1, zmax, s, slack, band, cen, u, fw, iw, bw):  # 
         if added < 0 or q == cap:  # missed only inside the subset, or too many rows
             return NEEDS_LP
         if not _lazy_add(W, ZA, Zr, added, s, slack, shift, q, fw, cap):
-            cen[u, seed] = added - a0  # every wrench misses this facet: it leads next time
-            for i in range(1, K):
-                cen[u, seed + i] = -1.0
+            _lazy_lead(cen, u, seed, K, added - a0)  # every wrench misses this facet
             return MISSES
         iw[q] = added - a0
         bw[added - a0] = stamp
         q += 1
     return NEEDS_LP
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _lazy_lead(cen, u, seed, K, r):  # type: ignore[no-untyped-def]
+    """Zone row ``r``, which every wrench of a point missed, becomes zone ``u``'s only seed row:
+    the next point is tried against it first."""
+    cen[u, seed] = r
+    for i in range(1, K):
+        cen[u, seed + i] = -1.0
 
 
 @njit(cache=True, nogil=True, inline="always")
