@@ -781,15 +781,14 @@ def _check_inclusion(
         raise InputError("the coulomb test models the plain friction cone; drop the soft finger")
     if inclusion == "simple":
         return None, None  # the simple test solves nothing
-    from .backends import get_backend, kinds
+    from .backends import get_backend
 
     solver = solver or default_solver(inclusion)
     need = "socp" if inclusion == "coulomb" else "lp"
     for role, name in (("solver", solver), ("fallback solver", fallback_solver)):
         if name is None:
             continue
-        get_backend(name)  # unknown names fail here
-        if need not in kinds(name):
+        if need not in get_backend(name).kinds:  # unknown names fail in get_backend
             raise InputError(f"{role} {name!r} cannot solve {need.upper()}s")
     return solver, fallback_solver
 

@@ -292,3 +292,25 @@ def test_lp_normalises_fields() -> None:
     assert lp.n == 2
     assert lp.c.dtype == float and lp.A_ub is not None and lp.A_ub.shape == (1, 2)
     assert np.array_equal(lp.lower, [0.0, 0.0]) and np.all(np.isinf(lp.upper))
+
+
+def test_installed_packages_are_remembered_and_missing_ones_looked_for_again(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # compute_regions checks its backend on every call; find_spec searches the path for a
+    # package not yet imported (about 80 us), so a found package is remembered
+    import importlib.util
+
+    calls: list[str] = []
+    real = importlib.util.find_spec
+
+    def spy(name: str, *args: object) -> object:
+        calls.append(name)
+        return real(name, *args)
+
+    monkeypatch.setattr(backends, "find_spec", spy)
+    monkeypatch.setattr(backends, "_FOUND", set())
+    assert backends._has("numpy") and backends._has("numpy")  # imported: no search at all
+    assert not backends._has("no_such_package_xyz") and not backends._has("no_such_package_xyz")
+    assert calls.count("no_such_package_xyz") == 2  # a missing package is looked for again
+    assert "numpy" not in calls

@@ -44,6 +44,7 @@ from __future__ import annotations
 import functools
 import importlib
 import math
+import sys
 import time
 from dataclasses import dataclass
 from importlib.util import find_spec
@@ -205,11 +206,23 @@ def problem_kind(problem: LinearProgram) -> str:
     return "lp"
 
 
+#: Packages found installed so far: :func:`find_spec` searches the path on every call for a
+#: package not yet imported (about 80 us; the ``exact`` growth on point contacts takes about
+#: 1.3 ms and imports no solver when the compiled certificates settle every LP), and an
+#: installed package stays installed. A missing one is looked for again on the next call.
+_FOUND: set[str] = set()
+
+
 def _has(package: str) -> bool:
+    if package in _FOUND or sys.modules.get(package) is not None:
+        return True
     try:
-        return find_spec(package) is not None
+        found = find_spec(package) is not None
     except (ImportError, ValueError):
         return False
+    if found:
+        _FOUND.add(package)
+    return found
 
 
 @functools.cache
