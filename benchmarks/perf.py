@@ -9,7 +9,10 @@ For each case of ``vectors.json`` with the ``simple`` test (the icrcpp profile),
 - the same with ``exact`` on the fastest correct LP backend (``daqp``, else ``highs``);
 
 and reports medians, ``total / floor``, ``exact / simple`` and whether the regions equal the
-reference vector. Peak memory is measured in fresh subprocesses (Linux ``VmHWM``, reset after
+reference vector. A repeat runs the floor, ``simple``, the ``Qt Qx`` hull and ``exact``, so each
+pipeline run follows one hull run: when ``exact`` followed both hulls and ``simple`` the
+previous ``exact``, the finger threads' wake-up favoured ``simple`` (on the sphere's point
+contacts ``exact / simple`` read 1.31 that way against 1.28 alike, 600 alternating runs). Peak memory is measured in fresh subprocesses (Linux ``VmHWM``, reset after
 the set-up through ``/proc/self/clear_refs``): qhull alone
 versus the whole pipeline (fingers in threads, the default), each as the rise above the same baseline (imports, surface, compiled
 kernels and the wrench set, set up identically in both).
@@ -116,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     from scipy.spatial import ConvexHull
 
     from icr_opt.backends import available
-    from icr_opt.regions import compute_regions
+    from icr_opt.regions import build_prototype, compute_regions
     from icr_opt.surface import Surface
 
     data = reference_data()
@@ -141,8 +144,14 @@ def main(argv: list[str] | None = None) -> int:
         phases: dict[str, list[float]] = {}
         res = None
         n_runs, i = repeats, 0
+        # the GWS's wrenches for the floor runs (untimed); then each pipeline run follows
+        # one hull run, so that `simple` and `exact` find the pool's thread equally idle
+        Wg = build_prototype(surf, v["centers"], **kw).gws.W
         while i < n_runs:
             i += 1
+            t = time.perf_counter()
+            ConvexHull(Wg, qhull_options="Q0 Qt")
+            t_floor.append(time.perf_counter() - t)
             t = time.perf_counter()
             res = compute_regions(surf, v["centers"], inclusion="simple", **kw)
             t_simple.append(time.perf_counter() - t)
@@ -150,10 +159,6 @@ def main(argv: list[str] | None = None) -> int:
                 n_runs = max(repeats, int(SHORT_BUDGET_S / t_simple[0]))
             for k, x in res.timings.items():
                 phases.setdefault(k, []).append(x)
-            Wg = res.prototype.gws.W
-            t = time.perf_counter()
-            ConvexHull(Wg, qhull_options="Q0 Qt")
-            t_floor.append(time.perf_counter() - t)
             t = time.perf_counter()
             ConvexHull(Wg, qhull_options="Qt Qx")
             t_qx.append(time.perf_counter() - t)
