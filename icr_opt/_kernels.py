@@ -1493,7 +1493,9 @@ def _lp_zone(W, ZA, Zr, Zf, zptr, slack, band, c, u, pptr, pidx, row_of, code, p
     :func:`inclusion_rows` (every row's ``K`` values, its witnesses and :func:`game_bounds`).
     On the sphere's point contacts (310 LP-stage pairs, 4 fingers) the first two took the LP
     stage from 5.2 to about 2 us a pair, with the same answers. ``fw, iw, bw``:
-    :func:`lp_workspace`."""
+    :func:`lp_workspace`. Inlined into :func:`test_candidates`, its one caller: a call passed
+    some twenty arguments, and the sphere's serial ``exact`` growth took 2-3 % longer
+    (inlining :func:`_lazy_pair` as well made it slower again)."""
     K = W.shape[1]
     nz = len(zptr) - 1
     olo, ofar = _lazy_offsets(K, LAZY_ROWS_PER_WRENCH * K + 2)[9:]
