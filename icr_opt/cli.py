@@ -80,6 +80,11 @@ def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
     p.add_argument("--normals", choices=["faces", "file"], default=None)
     p.add_argument("--patch-metric", choices=["edge", "euclidean"], default=None)
     p.add_argument("--center-wrench", choices=["yes", "no"], default=None)
+    p.add_argument(
+        "--shared-zones", choices=["nearest", "icrcpp", "every"], default=None,
+        help="who fills a zone whose point lies in several patches: the finger with the nearest "
+        "centre (paper), icrcpp's hull order (icrcpp), or every such finger",
+    )  # fmt: skip
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply coordinates, e.g. 1000 for metres -> millimetres")  # fmt: skip
     p.add_argument("--solver", default=None, help="LP/SOCP backend (see icr-opt backends)")
@@ -218,6 +223,7 @@ def _surface(a: argparse.Namespace) -> Any:
         normals=a.normals,
         patch_metric=a.patch_metric,
         center_wrench=None if a.center_wrench is None else a.center_wrench == "yes",
+        shared_zones=a.shared_zones,
     )
     return load_surface(a.mesh, conv, scale=a.scale, fix_normals=a.fix_normals)
 

@@ -11,6 +11,10 @@ centre wrench       no                               yes (the normal force comes
 patch metric        ``edge`` (eq. 7)                 ``euclidean``
 qhull options       ``Qx`` (scipy's default)         ``Q0`` (icrcpp's; ``Qx`` after a
                                                      precision error)
+shared zones        ``nearest``: a zone whose point  ``icrcpp``: the finger of the copy
+                    lies in several patches belongs  qhull keeps, with each finger's
+                    to the finger with the nearest   patch hulled in finger order and
+                    centre                           breadth-first order, repeats kept
 ==================  ===============================  =====================================
 
 Every choice is also its own option: ``Conventions.from_profile("icrcpp", patch_metric="edge")``.
@@ -25,11 +29,17 @@ import numpy as np
 
 from .exceptions import InputError
 
-__all__ = ["Conventions", "PROFILES", "parse_origin"]
+__all__ = ["Conventions", "PROFILES", "SHARED_ZONES", "parse_origin"]
 
 OriginSpec = Literal["centroid", "zero"] | tuple[float, float, float]
 NormalsSpec = Literal["faces", "file"]
 PatchMetric = Literal["edge", "euclidean"]
+
+#: Who fills the zone of a GWS vertex whose contact point lies in several fingers' patches
+#: (``CONVENTIONS.md``, "Shared points"): one finger, by the nearest centre (``nearest``) or by
+#: icrcpp's hull input order (``icrcpp``), or every finger that holds the point (``every``,
+#: sound but stricter than the guarantee needs).
+SHARED_ZONES = ("nearest", "icrcpp", "every")
 
 
 @dataclass(frozen=True)
@@ -42,6 +52,7 @@ class Conventions:
     center_wrench: bool = False
     patch_metric: str = "edge"  # "edge" or "euclidean"
     qhull: str = "Qx"  # the GWS hull's qhull options (with "Qt"); see icr_opt.hull
+    shared_zones: str = "nearest"  # one of SHARED_ZONES
 
     def __post_init__(self) -> None:
         if self.normals not in ("faces", "file"):
@@ -49,6 +60,10 @@ class Conventions:
         if self.patch_metric not in ("edge", "euclidean"):
             raise InputError(
                 f"patch metric must be 'edge' or 'euclidean', not {self.patch_metric!r}"
+            )
+        if self.shared_zones not in SHARED_ZONES:
+            raise InputError(
+                f"shared zones must be one of {list(SHARED_ZONES)}, not {self.shared_zones!r}"
             )
         if not isinstance(self.qhull, str):
             raise InputError(f"qhull options must be a string, not {self.qhull!r}")
@@ -94,6 +109,6 @@ def parse_origin(value: Any) -> Any:
 
 
 PROFILES: dict[str, Conventions] = {
-    "paper": Conventions("paper", "centroid", "faces", False, "edge", "Qx"),
-    "icrcpp": Conventions("icrcpp", "zero", "file", True, "euclidean", "Q0"),
+    "paper": Conventions("paper", "centroid", "faces", False, "edge", "Qx", "nearest"),
+    "icrcpp": Conventions("icrcpp", "zero", "file", True, "euclidean", "Q0", "icrcpp"),
 }

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._shared import overlapping
 from ._validate import real
 from .contact import ContactModel, Patches, compute_patches, primitive_wrenches, wrench_matrix
 from .exceptions import InputError, NotForceClosure
@@ -38,6 +39,9 @@ class GraspSpaces:
     grasp: np.ndarray  # the union of the patches, ascending
     gws_I: WrenchSpace  # centre points only
     gws: WrenchSpace  # the patch grasp
+    #: the finger of every row of ``gws.W`` where the hull input repeats shared points (the
+    #: ``icrcpp`` rule for shared zones on overlapping patches, :mod:`icr_opt._shared`), else None
+    row_finger: np.ndarray | None = None
     timings: dict[str, float] = field(default_factory=dict)  # prepare_s (patches), hull_s
 
 
@@ -128,8 +132,9 @@ def grasp_spaces(
     # plane, and the hull's facets through it are not simplicial: the small hull would refuse
     small = (model.center_wrench or model.cone_edges == 3) and model.soft_mu is None
 
-    def hull(WI: tuple[np.ndarray, ...]) -> WrenchSpace:
-        return compute_wrench_space(*WI, qhull_options=conv.qhull, small_hull=small)
+    def hull(WI: tuple[np.ndarray, ...], unique: bool = True) -> WrenchSpace:
+        # repeated wrenches (``unique=False``) would make the certified small hull refuse
+        return compute_wrench_space(*WI, qhull_options=conv.qhull, small_hull=small and unique)
 
     pt = compute_patches(
         surface.graph, surface.vertices, I, r, metric, surface.valid, symmetric=True
@@ -142,6 +147,16 @@ def grasp_spaces(
             UserWarning,
             stacklevel=3,
         )
+    # the patch hull's input: the grasp's points once each, or with the icrcpp rule on
+    # overlapping patches icrcpp's own input, each patch in breadth-first order, repeats kept
+    hull_points, row_finger = grasp, None
+    if conv.shared_zones == "icrcpp" and overlapping(pt.sizes, len(grasp)):
+        from ._shared import breadth_first_patch
+
+        blocks = [breadth_first_patch(surface.graph, I[f], pt[f]) for f in range(len(I))]
+        hull_points = np.concatenate(blocks)
+        sizes = np.array([len(b) * model.n_wrenches for b in blocks])
+        row_finger = np.repeat(np.arange(len(I), dtype=np.int64), sizes)
     t1 = time.perf_counter()
     WI = wrench_matrix(W, I)
     same = r == 0 or len(grasp) == len(I)  # every patch is its centre alone: the same hull
@@ -149,7 +164,7 @@ def grasp_spaces(
     if not same:  # say what the hull costs, refuse one over max_facets (guard.py)
         from .guard import check_hull_size
 
-        est = check_hull_size(len(grasp) * model.n_wrenches, max_facets)
+        est = check_hull_size(len(hull_points) * model.n_wrenches, max_facets)
         if est.facets <= OVERLAP_MAX_FACETS and _overlap_hulls(WI[0], require_force_closure):
             from ._threads import submit  # GWS_I beside the patch hull, on another CPU
 
@@ -161,7 +176,7 @@ def grasp_spaces(
         from ._threads import bound_to
 
         with bound_to(0):
-            gws = hull(wrench_matrix(W, grasp))
+            gws = hull(wrench_matrix(W, hull_points), row_finger is None)
         gws_I = pending.result()
     if require_force_closure and not gws_I.force_closure:
         why = (
@@ -171,6 +186,6 @@ def grasp_spaces(
         )
         raise NotForceClosure(f"the prototype grasp {I.tolist()} is not force closure: {why}")
     if gws is None:
-        gws = hull(wrench_matrix(W, grasp))
+        gws = hull(wrench_matrix(W, hull_points), row_finger is None)
     timings = {"prepare_s": t1 - t0, "hull_s": time.perf_counter() - t1}
-    return GraspSpaces(I, model, r, metric, W, pt, grasp, gws_I, gws, timings)
+    return GraspSpaces(I, model, r, metric, W, pt, grasp, gws_I, gws, row_finger, timings)

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from ._shared import nearest_owner, overlapping
 from ._threads import thread_map, usable_cpus
 from .backends.problem import LinearProgram
 from .contact import (
@@ -216,13 +217,26 @@ def build_prototype(
     if isinstance(task, BallTask) and task.radius <= 0:
         raise InputError("the task ball has radius 0: give alpha in (0, 1] or tws_radius > 0")
     margin = check_task_contained(gws.A, gws.b, task, "grasp wrench space")
-    zones = compute_search_zones(gws, task, g.patches)
+    zones = compute_search_zones(gws, task, g.patches, shared_zone_owner(surface, g))
     t3 = time.perf_counter()
     timings = {**g.timings, "zones_s": t3 - t2}
     return Prototype(
         surface, g.model, I, g.patch_radius, g.patch_metric, g.W, patches, g.grasp, gws_I, gws,
         task, zones, margin, timings,
     )  # fmt: skip
+
+
+def shared_zone_owner(surface: Surface, g: Any) -> np.ndarray | None:
+    """The one finger each search zone of ``g.gws`` belongs to under the surface's rule for
+    shared zones (:mod:`icr_opt._shared`), or None where every finger holding a zone's point
+    owns it: under ``every``, and wherever no two patches share a point (the rules agree)."""
+    rule = surface.conventions.shared_zones
+    if g.row_finger is not None:  # icrcpp: the finger of the copy qhull kept
+        return np.asarray(g.row_finger[g.gws.vertices], dtype=np.int64)
+    if rule != "nearest" or not overlapping(g.patches.sizes, len(g.grasp)):
+        return None
+    pts = g.gws.point_of[g.gws.vertices]
+    return nearest_owner(surface.vertices, g.centers, g.patches.matrix, pts)
 
 
 class _FingerGrower:

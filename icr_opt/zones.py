@@ -77,7 +77,10 @@ class SearchZones:
 
 
 def compute_search_zones(
-    gws: WrenchSpace, task: Task, patches: list[np.ndarray] | Patches
+    gws: WrenchSpace,
+    task: Task,
+    patches: list[np.ndarray] | Patches,
+    owner: np.ndarray | None = None,
 ) -> SearchZones:
     """One zone per GWS vertex; zones assigned to fingers by the patch of their point.
 
@@ -87,12 +90,19 @@ def compute_search_zones(
         The grasp's GWS (not flat).
     task : BallTask or PolytopeTask
     patches : list of (n_f,) int, or Patches
-        ``P(I_f)`` per finger. A point in two patches gives its zones to both fingers.
+        ``P(I_f)`` per finger. Without ``owner``, a point in two patches gives its zones to both.
+    owner : (nz,) int, optional
+        The one finger each zone belongs to (a rule of :mod:`icr_opt._shared`).
     """
-    from ._kernels import zone_fingers
-
     rho = task.support(gws.A)
     pts = gws.point_of[gws.vertices]
+    if owner is not None:
+        from ._shared import fingers_of_owner
+
+        fingers = fingers_of_owner(owner, len(patches))
+        return SearchZones(gws.A, rho, pts, gws.edge_of[gws.vertices], fingers, gws)
+    from ._kernels import zone_fingers
+
     if isinstance(patches, Patches):  # already one CSR array pair
         pptr = patches.matrix.indptr.astype(np.int64)
         pidx = patches.matrix.indices.astype(np.int64)
