@@ -84,8 +84,8 @@ def regions(surface, W: np.ndarray, centers, r: float, rho: float) -> list[list[
     for f, c in enumerate(centers):
         fill = _fill_table(W, zones[f], rho)
 
-        def passes(z: int) -> bool:
-            covered = np.zeros(len(zones[f]), bool)
+        def passes(z: int, fill=fill, nz: int = len(zones[f])) -> bool:
+            covered = np.zeros(nz, bool)
             for s in bfs_patch(surface, z, r):
                 covered |= fill(s)
             return bool(covered.all())
