@@ -14,6 +14,7 @@ __all__ = [
     "ProblemError",
     "BackendNotFound",
     "BackendError",
+    "SolverError",
     "TaskNotContained",
     "NotForceClosure",
     "HullTooLarge",
@@ -42,6 +43,11 @@ class BackendNotFound(ICRError, LookupError):
 
 class BackendError(ICRError, RuntimeError):
     """A solver failed in a way that is not an answer (raised from the solver's own error)."""
+
+
+class SolverError(BackendError):
+    """A solver's answer did not check against the problem's data (a quality LP's ``optimal``
+    whose ``x`` is missing, not finite, of the wrong length or infeasible); names the backend."""
 
 
 class NotForceClosure(ICRError):

@@ -77,6 +77,15 @@ class InclusionStats:
         combination misses it by more than ``tol.lp_certificate`` (in the compiled ``exact``
         growth the zone's last such vector is tried first, and counts here when it proves a
         neighbouring point's LP too).
+    rejected : int
+        ``optimal`` answers that did not check against the problem's data
+        (:meth:`icr_opt.backends.problem.LinearProgram.answer_fault`): each counts as no answer
+        (retried on the fallback, else unsolved), never as filled.
+    infeasible_farkas, infeasible_trusted : int
+        Final ``infeasible`` answers confirmed by a Farkas vector checked from the data (the
+        compiled game of Proposition 1 proves that every convex combination misses a facet),
+        and those taken on the solver's word (the SOCPs, and the LPs whose vector could not be
+        found). Either only makes a region smaller.
     solve_s : float
         Seconds spent in solver calls.
     by_status : dict
@@ -91,6 +100,9 @@ class InclusionStats:
     fallback: int = 0
     witnessed: int = 0
     certified: int = 0
+    rejected: int = 0
+    infeasible_farkas: int = 0
+    infeasible_trusted: int = 0
     solve_s: float = 0.0
     by_status: dict[str, int] = field(default_factory=dict)
 
@@ -98,7 +110,7 @@ class InclusionStats:
         """Add ``other``'s counts into this one."""
         for k in (
             "simple", "necessary", "solved", "feasible", "unsolved", "fallback", "witnessed",
-            "certified", "solve_s",
+            "certified", "rejected", "infeasible_farkas", "infeasible_trusted", "solve_s",
         ):  # fmt: skip
             setattr(self, k, getattr(self, k) + getattr(other, k))
         for k, v in other.by_status.items():

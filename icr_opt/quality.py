@@ -17,7 +17,7 @@ import numpy as np
 
 from .backends import DEFAULT_LP, solve
 from .backends.problem import LinearProgram
-from .exceptions import BackendError
+from .exceptions import BackendError, SolverError
 from .hull import WrenchSpace, linear_rank
 from .tolerances import tol
 
@@ -37,10 +37,19 @@ __all__ = [
 ]
 
 
-def _need(sol: object, what: str) -> np.ndarray:
+def _need(sol: object, what: str, problem: LinearProgram | None = None) -> np.ndarray:
+    """The ``x`` of an ``optimal`` answer, checked against ``problem``'s data
+    (:meth:`LinearProgram.answer_fault`); anything else raises, never a number."""
     x = getattr(sol, "x", None)
-    if getattr(sol, "status", None) != "optimal" or x is None:
-        raise BackendError(f"{what}: the solver returned {getattr(sol, 'status', '?')}")
+    backend = getattr(sol, "backend", "?")
+    if getattr(sol, "status", None) != "optimal":
+        raise BackendError(f"{what}: the solver {backend} returned {getattr(sol, 'status', '?')}")
+    if x is None:
+        raise SolverError(f"{what}: the answer of {backend} does not check: no x")
+    if problem is not None:
+        fault = problem.answer_fault(sol, tol.lp_answer)  # type: ignore[arg-type]
+        if fault is not None:
+            raise SolverError(f"{what}: the answer of {backend} does not check: {fault}")
     return np.asarray(x)
 
 
@@ -79,8 +88,9 @@ def inscribed_ball(ws: WrenchSpace, backend: str | None = None, **opts: object) 
     eps = 0.0  # the origin outside (or on) the hull: the centred LP is infeasible, epsilon 0
     if ws.force_closure:
         lp = build_inscribed_ball_lp(ws.A, ws.b, True)
-        eps = float(_need(solve(lp, backend, **opts), "epsilon LP")[0])
-    y = _need(solve(build_inscribed_ball_lp(ws.A, ws.b, False), backend, **opts), "Chebyshev LP")
+        eps = float(_need(solve(lp, backend, **opts), "epsilon LP", lp)[0])
+    lp = build_inscribed_ball_lp(ws.A, ws.b, False)
+    y = _need(solve(lp, backend, **opts), "Chebyshev LP", lp)
     return BallQuality(max(eps, 0.0), float(y[-1]), y[:-1].copy(), backend)
 
 
@@ -119,10 +129,11 @@ def force_closure_lp(W: np.ndarray, backend: str | None = None, **opts: object) 
     """
     W = np.asarray(W, dtype=float).reshape(-1, 6)
     rank = linear_rank(W)
-    sol = solve(build_force_closure_lp(W), backend or DEFAULT_LP, **opts)
+    lp = build_force_closure_lp(W)
+    sol = solve(lp, backend or DEFAULT_LP, **opts)
     if sol.status == "infeasible":
         return ForceClosure(False, rank, 0.0)
-    x = _need(sol, "force-closure LP")
+    x = _need(sol, "force-closure LP", lp)
     t = float(x[-1])
     return ForceClosure(rank == 6 and t > tol.lp_feasibility, rank, t)
 
@@ -155,8 +166,9 @@ def ray_distances_lp(
     """Distance from the origin to the boundary of ``conv(W)`` along each row of ``U``."""
     out = np.empty(len(U))
     for k, u in enumerate(U):
-        sol = solve(build_ray_lp(W, u), backend or DEFAULT_LP, **opts)
-        out[k] = float(_need(sol, "ray LP")[-1]) if sol.status != "infeasible" else -np.inf
+        lp = build_ray_lp(W, u)
+        sol = solve(lp, backend or DEFAULT_LP, **opts)
+        out[k] = float(_need(sol, "ray LP", lp)[-1]) if sol.status != "infeasible" else -np.inf
     return out
 
 
@@ -240,7 +252,8 @@ def crosscheck_hull(
         fj = np.sort(rng.choice(len(fj), max_facets, replace=False))
     sup = 0.0
     for j in fj:
-        x = _need(solve(_support_lp(W, ws.A[j]), backend), "support LP")
+        lp = _support_lp(W, ws.A[j])
+        x = _need(solve(lp, backend), "support LP", lp)
         sup = max(sup, abs(ws.b[j] - float(ws.A[j] @ (W.T @ x))))
     vj = ws.vertices
     if len(vj) > max_vertices:

@@ -226,6 +226,24 @@ def build_prototype(
     )  # fmt: skip
 
 
+def _farkas_confirms(problem: Any) -> bool:
+    """Whether Proposition 1's LP ``exists lambda in the simplex: C lambda >= rho`` (as built by
+    :func:`icr_opt.inclusion.build_inclusion_lp`) is infeasible by a Farkas vector checked from
+    its data: the compiled game's mixed strategy over the rows, under which every wrench of the
+    cone misses (``hi < 0``). An SOCP or another shape of problem is not confirmed here."""
+    from .backends.problem import SecondOrderConeProgram
+
+    if isinstance(problem, SecondOrderConeProgram) or problem.A_ub is None:
+        return False
+    from ._kernels import game_bounds
+
+    C = -np.ascontiguousarray(np.asarray(problem.A_ub, dtype=np.float64))
+    rho = -np.ascontiguousarray(np.asarray(problem.b_ub, dtype=np.float64))
+    m, K = C.shape
+    _, hi = game_bounds(C, rho, 50 * (m + K), np.inf, 0.0)
+    return bool(hi < 0.0)
+
+
 def shared_zone_owner(surface: Surface, g: Any) -> np.ndarray | None:
     """The one finger each search zone of ``g.gws`` belongs to under the surface's rule for
     shared zones (:mod:`icr_opt._shared`), or None where every finger holding a zone's point
@@ -320,8 +338,9 @@ class _FingerGrower:
     def _solve(self, problem: Any, backend: str | None = None, first: Any | None = None) -> bool:
         """Filled iff the solver finds the LP/SOCP feasible; faults never read as infeasible.
 
-        A backend that raises comes back as an ``error`` status (``try_solve``). Without an
-        answer (neither optimal nor infeasible) the problem is retried on the fallback backend
+        A backend that raises comes back as an ``error`` status (``try_solve``), and an
+        ``optimal`` whose ``x`` does not meet the problem's constraints (checked from the data)
+        counts as ``rejected``. Without an answer (neither a checked optimal nor infeasible) the problem is retried on the fallback backend
         when one is named; if that gives no answer either, it counts in ``stats.unsolved`` and
         as not filled, which can only make the region smaller. ``backend`` replaces the primary
         (with only its ``time_limit``): the polygon LP that precedes a Coulomb SOCP. ``first``,
@@ -344,7 +363,10 @@ class _FingerGrower:
             sol = try_solve(problem, backend=backend, **self.fallback_opts)
         self.stats.solved += 1
         by[sol.status.value] = by.get(sol.status.value, 0) + 1
-        if sol.status not in ("optimal", "infeasible") and self.fallback_solver is not None:
+        if callable(problem) and sol.status in ("optimal", "infeasible"):
+            problem = problem()  # the answer is checked against the problem's own data
+        answered = self._answer_checks(problem, sol, "")
+        if not answered and self.fallback_solver is not None:
             self.stats.fallback += 1
             if callable(problem):
                 problem = problem()
@@ -352,12 +374,33 @@ class _FingerGrower:
             self.stats.solved += 1
             key = f"fallback:{sol.status.value}"
             by[key] = by.get(key, 0) + 1
+            answered = self._answer_checks(problem, sol, "fallback:")
         self.stats.solve_s += time.perf_counter() - t
+        if not answered:
+            self.stats.unsolved += 1  # not an answer: count it as not filled (conservative)
+            return False
         if sol.status == "optimal":
             self.stats.feasible += 1
             return True
-        if sol.status != "infeasible":
-            self.stats.unsolved += 1  # not an answer: count it as not filled (conservative)
+        if _farkas_confirms(problem):
+            self.stats.infeasible_farkas += 1
+        else:
+            self.stats.infeasible_trusted += 1
+        return False
+
+    def _answer_checks(self, problem: Any, sol: Any, prefix: str) -> bool:
+        """Whether ``sol`` is an answer: ``infeasible``, or ``optimal`` with an ``x`` that meets
+        the problem's constraints (:meth:`LinearProgram.answer_fault`); an ``optimal`` that does
+        not check counts under ``rejected`` (and ``by_status["rejected"]``)."""
+        if sol.status == "infeasible":
+            return True
+        if sol.status != "optimal":
+            return False
+        if problem.answer_fault(sol, tol.lp_answer) is None:
+            return True
+        self.stats.rejected += 1
+        key = f"{prefix}rejected"
+        self.stats.by_status[key] = self.stats.by_status.get(key, 0) + 1
         return False
 
     def _lp_fills(self, s: int, row: int, u: int) -> bool:

@@ -31,6 +31,10 @@ class Tolerances:
     #: vector shows every convex combination missing a facet by more than this; closer calls go
     #: to the solver, whose own feasibility tolerance (1e-6 for DAQP and Gurobi) decides them.
     lp_certificate: float = 1e-5
+    #: A solver's ``optimal`` counts only when its ``x`` meets every constraint of the problem
+    #: within this, relative to ``1 + max |x|``: DAQP's (and Gurobi's) own primal feasibility
+    #: tolerance. First-order solvers at their default accuracy (OSQP 1e-3) do not meet it.
+    lp_answer: float = 1e-6
     #: Cross-check: a discrepancy above this between hull and LP fails the check.
     crosscheck: float = 1e-7
 

@@ -199,6 +199,36 @@ class LinearProgram:
         if np.any(self.lower > self.upper):
             raise ProblemError("lb > ub for some variable")
 
+    def violation(self, x: np.ndarray) -> float:
+        """The worst constraint violation at ``x`` (0 when ``x`` is feasible)."""
+        parts = [np.zeros(1), self.lower - x, x - self.upper]
+        if self.A_ub is not None:
+            parts.append(np.ravel(self.A_ub @ x - self.b_ub))
+        if self.A_eq is not None:
+            parts.append(np.ravel(np.abs(self.A_eq @ x - self.b_eq)))
+        return float(np.max(np.concatenate(parts)))
+
+    def answer_fault(self, sol: Solution, tolerance: float) -> str | None:
+        """Why an ``optimal`` answer does not check against the data, or None when it does:
+        ``x`` must be finite and of length :attr:`n`, meet every constraint within
+        ``tolerance * (1 + max |x|)``, and the objective must be ``c @ x``."""
+        x = sol.x
+        if x is None:
+            return "no x"
+        x = np.asarray(x)
+        if x.shape != (self.n,):
+            return f"x of shape {x.shape}, not ({self.n},)"
+        if not np.all(np.isfinite(x)):
+            return "x is not finite"
+        scale = 1.0 + float(np.max(np.abs(x)))
+        v = self.violation(x)
+        if not v <= tolerance * scale:
+            return f"x violates a constraint by {v:.3g}"
+        obj = float(self.c @ x)
+        if not abs(sol.objective - obj) <= tolerance * (scale + abs(obj)):
+            return f"the objective {sol.objective!r} is not c @ x = {obj:.6g}"
+        return None
+
     @property
     def lower(self) -> np.ndarray:
         """Lower bounds as a length-n array, ``-inf`` where unbounded."""
@@ -262,6 +292,13 @@ class SecondOrderConeProgram(LinearProgram):
             if not isinstance(cone, SOCone):
                 raise ProblemError(f"cones[{i}] is not an SOCone")
             cone.check(self.n)
+
+    def violation(self, x: np.ndarray) -> float:
+        """The worst violation at ``x`` of the linear constraints and of every cone."""
+        worst = super().violation(x)
+        for cone in self.cones:
+            worst = max(worst, float(np.linalg.norm(cone.F @ x + cone.g) - (cone.h @ x + cone.d)))
+        return worst
 
 
 @dataclass
