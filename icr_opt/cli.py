@@ -243,7 +243,7 @@ def _annotate(doc: dict[str, Any], a: argparse.Namespace, surf: Any) -> None:
     doc.setdefault("parameters", {})
     doc["parameters"]["fix_normals"] = bool(a.fix_normals)
     doc["parameters"]["max_facets"] = a.max_facets
-    doc["mesh"] = dict(getattr(surf, "diagnostics", {}))
+    doc["mesh"] = {**doc.get("mesh", {}), **dict(getattr(surf, "diagnostics", {}))}
     doc["warnings"] = list(_WARNINGS.messages)
 
 

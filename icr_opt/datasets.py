@@ -13,6 +13,8 @@ import os
 import sys
 from typing import Any
 
+import numpy as np
+
 from .conventions import Conventions
 from .exceptions import InputError, MeshError
 from .surface import Surface, load_mesh
@@ -81,13 +83,46 @@ def load_object(
     if not isinstance(mesh, trimesh.Trimesh):
         raise MeshError(f"{spec} holds no triangle mesh")
     if largest_component:
-        parts = mesh.split(only_watertight=False)
-        if len(parts) > 1:
-            mesh = max(parts, key=lambda m: len(m.faces))
+        mesh = _largest_component(mesh, spec)
     check_mesh(mesh, spec)
     if fix_normals:
         repair_normals(mesh)
     return mesh, spec
+
+
+def _largest_component(mesh: Any, spec: str) -> Any:
+    """The component of ``mesh`` with the most faces, its vertices in their loaded order. Where
+    vertices are dropped, a :class:`~icr_opt.surface.MeshWarning` names the count and
+    ``mesh.metadata`` keeps the kept -> file vertex index map (``FILE_INDEX_KEY``)."""
+    import warnings
+
+    import trimesh
+    from scipy.sparse.csgraph import connected_components
+
+    from .surface import FILE_INDEX_KEY, FILE_NORMALS_KEY, MeshWarning, edge_graph
+
+    V = np.asarray(mesh.vertices, dtype=float)
+    F = np.asarray(mesh.faces, dtype=np.int64)
+    _, label = connected_components(edge_graph(V, F), directed=False)
+    best = np.argmax(np.bincount(label[F[:, 0]], minlength=label.max() + 1))
+    keep = np.flatnonzero(label == best)
+    if len(keep) == len(V):
+        return mesh
+    new = np.full(len(V), -1, dtype=np.int64)
+    new[keep] = np.arange(len(keep))
+    part = trimesh.Trimesh(V[keep], new[F[label[F[:, 0]] == best]], process=False)
+    before = mesh.metadata.get(FILE_INDEX_KEY)
+    part.metadata[FILE_INDEX_KEY] = keep if before is None else np.asarray(before)[keep]
+    normals = mesh.metadata.get(FILE_NORMALS_KEY)
+    if normals is not None and len(normals) == len(V):
+        part.metadata[FILE_NORMALS_KEY] = np.asarray(normals)[keep]
+    warnings.warn(
+        f"{spec}: kept the largest component, {len(keep)} of {len(V)} vertices; vertex indices "
+        "refer to the mesh as loaded (the result JSON maps them back: mesh.file_index)",
+        MeshWarning,
+        stacklevel=3,
+    )
+    return part
 
 
 def load_surface(

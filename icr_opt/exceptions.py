@@ -11,6 +11,7 @@ __all__ = [
     "ICRError",
     "InputError",
     "MeshError",
+    "FaceIndexError",
     "ProblemError",
     "BackendNotFound",
     "BackendError",
@@ -31,6 +32,10 @@ class InputError(ICRError, ValueError):
 
 class MeshError(ICRError):
     """A mesh is missing, does not parse, is empty or has non-finite coordinates."""
+
+
+class FaceIndexError(MeshError, InputError):
+    """A mesh file's face refers to a vertex the file does not have (a 0-based OBJ, say)."""
 
 
 class ProblemError(ICRError, ValueError):

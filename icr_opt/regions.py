@@ -802,6 +802,7 @@ class Regions:
             "tested": self.tested,
             "inclusion_stats": [{k: v for k, v in vars(s).items()} for s in self.stats],
             "timings": dict(self.timings),
+            **_mesh_section(p.surface),
         }
 
     def verify_family(
@@ -811,6 +812,18 @@ class Regions:
         from .family import verify_family
 
         return verify_family(self, n, seed=seed, solver=solver, **kwargs)
+
+
+def _mesh_section(surface: Surface) -> dict[str, Any]:
+    """``{"mesh": {"file_index": [...]}}`` where the loaded vertex numbering differs from the
+    file's (the loaded -> file map of :func:`icr_opt.surface.load_mesh`), else nothing."""
+    from .surface import FILE_INDEX_KEY
+
+    meta = getattr(surface.mesh, "metadata", None) or {}
+    index = meta.get(FILE_INDEX_KEY)
+    if index is None:
+        return {}
+    return {"mesh": {"file_index": [int(i) for i in index]}}
 
 
 def default_solver(inclusion: str) -> str | None:

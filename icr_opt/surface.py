@@ -8,6 +8,7 @@ as loaded with ``trimesh.load(path, process=False, force="mesh")`` (STL: then
 from __future__ import annotations
 
 import os
+import re
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -17,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .conventions import Conventions
-from .exceptions import InputError, MeshError
+from .exceptions import FaceIndexError, InputError, MeshError
 from .tolerances import tol
 
 __all__ = [
@@ -60,6 +61,7 @@ def load_mesh(path: str | os.PathLike[str], *, fix_normals: bool = False) -> Any
         path = os.fsdecode(path)
     if not os.path.isfile(path):
         raise MeshError(f"mesh file not found: {path}")
+    obj = _read_obj_indices(path) if path.lower().endswith(".obj") else None
     try:
         mesh = trimesh.load(path, process=False, force="mesh")
     except Exception as exc:  # trimesh raises many types for unparsable files
@@ -69,6 +71,8 @@ def load_mesh(path: str | os.PathLike[str], *, fix_normals: bool = False) -> Any
         raise MeshError(f"could not read mesh {path}: {msg}") from exc
     if not isinstance(mesh, trimesh.Trimesh):
         raise MeshError(f"{path} holds no triangle mesh")
+    if obj is not None:
+        mesh = _in_file_order(mesh, obj, path)
     check_mesh(mesh, path)
     if path.lower().endswith(".stl"):
         mesh.merge_vertices()
@@ -77,6 +81,98 @@ def load_mesh(path: str | os.PathLike[str], *, fix_normals: bool = False) -> Any
         mesh.metadata[FILE_NORMALS_KEY] = normals
     if fix_normals:
         repair_normals(mesh)
+    return mesh
+
+
+#: ``mesh.metadata`` key of the loaded -> file vertex index map, set where they differ.
+FILE_INDEX_KEY = "icr_opt_file_index"
+
+_OBJ_V = re.compile(rb"^v[ \t]+([^\r\n]*)", re.M)
+_OBJ_F = re.compile(rb"^f[ \t]+([^\r\n]*)", re.M)
+_OBJ_REF = re.compile(rb"/[^\s]*")
+
+
+def _read_obj_indices(path: str) -> np.ndarray | None:
+    """An OBJ file's vertex coordinates, after checking that every face index names one of
+    its vertices (OBJ counts from 1; ``-k`` is the k-th vertex before the face). Raises
+    :class:`~icr_opt.exceptions.FaceIndexError` (an ``InputError``) naming the file and the
+    first bad line (a 0-based file, say); None when
+    the file cannot be read here (trimesh then says why)."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError:
+        return None
+    vlines = _OBJ_V.findall(data)
+    try:
+        V = np.array([ln.split()[:3] for ln in vlines], dtype=float).reshape(-1, 3)
+    except ValueError:
+        return None  # malformed coordinates: trimesh's reader reports them
+    faces = list(_OBJ_F.finditer(data))
+    if not faces:
+        return V
+    refs = _OBJ_REF.sub(b"", b" ".join(m.group(1) for m in faces)).split()
+    try:
+        idx = np.array(refs, dtype=np.int64)
+    except ValueError:
+        return None
+    n = len(V)
+    if idx.size and (idx.min() >= 1 and idx.max() <= n):
+        return V
+    vpos = np.array([m.start() for m in _OBJ_V.finditer(data)], dtype=np.int64)
+    for m in faces:  # the error path: find the first bad line
+        before = int(np.searchsorted(vpos, m.start()))
+        for tok in _OBJ_REF.sub(b"", m.group(1)).split():
+            k = int(tok)
+            if not (1 <= k <= n or -before <= k <= -1):
+                line = data.count(b"\n", 0, m.start()) + 1
+                text = m.group(0).decode("utf-8", "replace").strip()
+                why = (
+                    "OBJ vertex indices start at 1 (is the file 0-based?)"
+                    if k == 0
+                    else f"the file has {n} vertices"
+                )
+                raise FaceIndexError(
+                    f"{path}, line {line}: face '{text}' refers to vertex {k}, which does not "
+                    f"exist: {why}"
+                )
+    return V
+
+
+def _in_file_order(mesh: Any, file_vertices: np.ndarray, path: str) -> Any:
+    """The loaded OBJ ``mesh`` with its vertices in the file's order and numbering.
+
+    trimesh drops vertices no face uses and splits a vertex that faces give different texture
+    coordinates. Where every file vertex is used, the mesh is rebuilt on the file's vertex list,
+    so an index means what it means in the file. Where some are unused, the loaded (shifted)
+    numbering stays: a :class:`MeshWarning` names the count, and ``mesh.metadata`` keeps the
+    loaded -> file index map (:data:`FILE_INDEX_KEY`), which the result JSON records."""
+    import trimesh
+
+    V = np.asarray(mesh.vertices, dtype=float)
+    if V.shape == file_vertices.shape and np.array_equal(V, file_vertices):
+        return mesh
+    # each loaded vertex's file index, by equal coordinates (the first such file vertex)
+    first: dict[tuple[float, ...], int] = {}
+    for i, row in enumerate(map(tuple, file_vertices.tolist())):
+        first.setdefault(row, i)
+    file_index = np.array([first.get(row, -1) for row in map(tuple, V.tolist())], np.int64)
+    if len(file_index) == 0 or file_index.min() < 0:
+        return mesh  # not a renumbering of the file's vertices: leave trimesh's reading alone
+    F = file_index[np.asarray(mesh.faces, dtype=np.int64)]
+    used = np.zeros(len(file_vertices), bool)
+    used[F.ravel()] = True
+    if used.all():
+        return trimesh.Trimesh(file_vertices.copy(), F, process=False)
+    dropped = int((~used).sum())
+    warnings.warn(
+        f"{path}: {dropped} vertices of the file belong to no face and were dropped, so vertex "
+        "indices refer to the mesh as loaded, not to the file (the result JSON maps them back: "
+        "mesh.file_index)",
+        MeshWarning,
+        stacklevel=3,
+    )
+    mesh.metadata[FILE_INDEX_KEY] = file_index
     return mesh
 
 
