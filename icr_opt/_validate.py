@@ -33,8 +33,10 @@ def real(
     return x
 
 
-def integer(name: str, value: Any, *, minimum: int | None = None) -> int:
-    """``value`` as an int (integral floats allowed) of at least ``minimum``."""
+def integer(
+    name: str, value: Any, *, minimum: int | None = None, maximum: int | None = None
+) -> int:
+    """``value`` as an int (integral floats allowed) within ``minimum .. maximum``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise InputError(f"{name} must be an integer, not {value!r}")
     x = float(value)
@@ -43,4 +45,6 @@ def integer(name: str, value: Any, *, minimum: int | None = None) -> int:
     n = round(x)
     if minimum is not None and n < minimum:
         raise InputError(f"{name} must be >= {minimum}, not {n}")
+    if maximum is not None and n > maximum:
+        raise InputError(f"{name} must be <= {maximum}, not {n}")
     return n

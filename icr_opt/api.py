@@ -29,11 +29,21 @@ def grasp_quality(
     """Quality of a (patch) grasp: the ``prototype``, ``gws``, ``conventions`` and ``parameters``
     keys of the contract's JSON, plus the LP cross-check report.
 
+    ``surface`` is a :class:`~icr_opt.surface.Surface`, a ``trimesh.Trimesh`` or a mesh path (the
+    last two with the default ``paper`` conventions).
+
     A grasp that is not force closure is an answer (``force_closure: false``, radius 0).
     """
+    from ._inputs import as_surface, check_region_options
     from .backends import DEFAULT_LP
     from .quality import crosscheck_hull, force_closure_lp, inscribed_ball
 
+    surface = as_surface(surface)
+    check_region_options(solver=solver, object_name=object_name, max_facets=max_facets)
+    if solver is not None:
+        from .backends import get_backend
+
+        get_backend(solver)
     g = grasp_spaces(
         surface, centers, mu=mu, cone_edges=cone_edges, patch_radius=patch_radius,
         max_facets=max_facets,

@@ -156,6 +156,9 @@ class Job:
         conventions = fields.pop("conventions", "paper")
         scale = float(fields.pop("scale", 1.0))
         name = fields.pop("name", None)
+        if {"alpha", "tws_radius"} & set(fields):  # a job's own TWS radius replaces the common
+            common.pop("alpha", None)
+            common.pop("tws_radius", None)
         params = {**common, **fields}
         unknown = sorted(set(params) - JOB_PARAMETERS)
         if unknown:

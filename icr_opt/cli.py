@@ -8,14 +8,18 @@ Warnings (a degenerate mesh, a huge hull ahead) are one line each, ``icr-opt: wa
 unless ``--quiet``. The long commands (``quality``, ``regions``, ``demo``) compute in a worker
 thread while the main thread waits, so Ctrl-C is answered at once even while qhull or a solver
 runs in C: one line ``icr-opt: interrupted``, exit code 130, and no output file (JSON is written
-by the main thread after the computation, atomically; the temporary files of an interrupted
-``demo`` are removed). Worker threads die with the process.
+by the main thread after the computation, atomically). Worker threads die with the process.
+
+Output paths (``--json``, ``--png``, ``--ply``, ``demo --out``) are checked when the command line
+is read, before any work (:func:`icr_opt._outputs.check_output`); every file is written through
+:mod:`icr_opt._outputs`: atomically for regular files, directly for devices and FIFOs, and its
+temporary file removed on SIGTERM (exit 143) and Ctrl-C. A closed stdout (``| head``) ends the
+command quietly (exit 141).
 """
 
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import os
 import sys
@@ -46,6 +50,32 @@ def _positive_int(value: str) -> int:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected an integer, got {value!r}") from None
     return v
+
+
+def _output(what: str, allow_stdout: bool = False) -> Callable[[str], str]:
+    """An argparse ``type`` for an output file: checked when the command line is read, before
+    any work (see :func:`icr_opt._outputs.check_output`); the path itself is kept."""
+
+    def check(value: str) -> str:
+        from ._outputs import check_output
+
+        try:
+            check_output(value, what, allow_stdout=allow_stdout)
+        except ICRError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix(f"{what}: ")) from None
+        return value
+
+    return check
+
+
+def _output_folder(value: str) -> str:
+    """An argparse ``type`` for an output folder (``demo --out``), checked up front."""
+    from ._outputs import check_output_folder
+
+    try:
+        return check_output_folder(value, "--out")
+    except ICRError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--out: ")) from None
 
 
 def _centers(value: str) -> list[int]:
@@ -93,8 +123,9 @@ def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
         "(the estimate is printed for grasps of over 5000 wrenches)",
     )  # fmt: skip
     p.add_argument(
-        "--json", default=None, metavar="PATH", help="write the JSON result ('-' = stdout)"
-    )
+        "--json", default=None, metavar="PATH", type=_output("--json", allow_stdout=True),
+        help="write the JSON result ('-' = stdout)",
+    )  # fmt: skip
     p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
 
 
@@ -161,7 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
         "demo", help="the paper's two experiments on the built-in cup and pencil",
         formatter_class=raw, epilog="example:\n  icr-opt demo --out icr-demo",
     )  # fmt: skip
-    d.add_argument("--out", default="icr-demo", help="output folder (default ./icr-demo)")
+    d.add_argument("--out", default="icr-demo", type=_output_folder,
+                   help="output folder (default ./icr-demo)")  # fmt: skip
     d.add_argument("--quiet", "-q", action="store_true")
     d.add_argument("--no-pictures", action="store_true", help="skip PNG/PLY output")
 
@@ -171,8 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example:\n  icr-opt render icr-demo/cup-patch.json --png cup.png --ply cup.ply",
     )  # fmt: skip
     v.add_argument("regions_json", metavar="REGIONS.json")
-    v.add_argument("--png", default=None)
-    v.add_argument("--ply", default=None)
+    v.add_argument("--png", default=None, metavar="OUT", type=_output("--png"))
+    v.add_argument("--ply", default=None, metavar="OUT", type=_output("--ply"),
+                   help="coloured mesh; the format follows the extension (default .ply)")  # fmt: skip
     return root
 
 
@@ -198,14 +231,9 @@ def _check_params(a: argparse.Namespace) -> None:
         raise InputError(f"--tws-radius must be > 0, got {tws}")
     if a.max_facets is not None and a.max_facets < 1:
         raise InputError(f"--max-facets must be >= 1, got {a.max_facets}")
-    if a.solver is not None:
-        from .backends import get_backend
+    from ._limits import check_cli_numbers
 
-        get_backend(a.solver)
-    if a.json not in (None, "-"):
-        folder = os.path.dirname(os.path.abspath(a.json))
-        if not os.path.isdir(folder):
-            raise InputError(f"--json: folder {folder} does not exist")
+    check_cli_numbers(a)
 
 
 def _surface(a: argparse.Namespace) -> Any:
@@ -249,6 +277,7 @@ def _emit_json(path: str | None, doc: dict[str, Any]) -> None:
     if path == "-":
         json.dump(to_jsonable(doc), sys.stdout, indent=2)
         sys.stdout.write("\n")
+        sys.stdout.flush()
     else:
         write_json(path, doc)
 
@@ -334,8 +363,6 @@ def cmd_regions(a: argparse.Namespace) -> Finish:
     from .regions import build_prototype, compute_regions  # noqa: F401
 
     _check_params(a)
-    if a.verify < 0:
-        raise InputError(f"--verify must be >= 0, got {a.verify}")
     surf = _surface(a)
     centers = _centers_for(a, surf)
     alpha = a.alpha if (a.alpha is not None or a.tws_radius is not None) else 0.5
@@ -411,11 +438,6 @@ def cmd_demo(a: argparse.Namespace) -> int:
     return run_demo(a.out, quiet=a.quiet, pictures=not a.no_pictures)
 
 
-def _atomic_temporaries(folder: str) -> set[str]:
-    """The temporary files :func:`icr_opt.io.atomic_write` leaves while it writes into ``folder``."""
-    return set(glob.glob(os.path.join(glob.escape(folder), ".icr-*")))
-
-
 class _Warnings:
     """Every warning becomes one line ``icr-opt: warning: ...`` (none with --quiet), and is kept
     for the JSON document."""
@@ -438,6 +460,27 @@ LONG = {"quality", "regions", "demo"}
 
 
 def _run(a: argparse.Namespace) -> int:
+    """Run a command with the library's progress lines (logger ``icr_opt``, INFO) shown as
+    ``icr-opt: ...`` unless --quiet."""
+    import logging
+
+    class Lines(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            print(f"{PROG}: {record.getMessage()}", file=sys.stderr, flush=True)
+
+    log = logging.getLogger("icr_opt")
+    handler, level = Lines(logging.INFO), log.level
+    if not getattr(a, "quiet", False):
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+    try:
+        return _run_command(a)
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
+
+
+def _run_command(a: argparse.Namespace) -> int:
     """Run a command; the long ones in a daemon worker thread, the main thread waiting."""
     fn = COMMANDS[a.command]
     if a.command not in LONG:
@@ -454,20 +497,15 @@ def _run(a: argparse.Namespace) -> int:
         finally:
             done.set()
 
-    folder = os.path.abspath(a.out) if a.command == "demo" else None
-    before = _atomic_temporaries(folder) if folder else set()
     worker = threading.Thread(target=work, name=f"icr-opt-{a.command}", daemon=True)
     worker.start()
     try:
         while not done.wait(0.1):
             pass
     except KeyboardInterrupt:
-        if folder:  # an interrupted demo may be inside an atomic write
-            for tmp in _atomic_temporaries(folder) - before:
-                try:
-                    os.unlink(tmp)
-                except OSError:
-                    pass
+        from ._outputs import remove_live_temporaries
+
+        remove_live_temporaries()  # the worker may be inside an atomic write (demo)
         raise _Abandoned(done) from None
     if "exc" in box:
         raise box["exc"]
@@ -488,6 +526,10 @@ def cmd_render(a: argparse.Namespace) -> int:
 
     if a.png is None and a.ply is None:
         raise InputError("render: give --png OUT and/or --ply OUT")
+    if a.ply is not None:
+        from .render import mesh_format
+
+        mesh_format(a.ply, "--ply")  # an unsupported extension, before the work
     render_saved(a.regions_json, a.png, a.ply)
     return 0
 
@@ -502,7 +544,26 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], Any]] = {
 }
 
 
+def _quiet_stdout() -> None:
+    """After a broken pipe: send what is left of stdout to /dev/null, so that the flush at exit
+    raises nothing either."""
+    try:
+        fd = sys.stdout.fileno()
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    except (AttributeError, OSError, ValueError):
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    from ._outputs import signal_cleanup
+
+    with signal_cleanup(PROG):
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     _WARNINGS.messages.clear()
     _WARNINGS.quiet = False
@@ -522,12 +583,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not a.command:
                 parser.print_help()
                 return 0
-            return _run(a)
+            rc = _run(a)
+            sys.stdout.flush()  # a broken pipe shows here, not at exit
+            return rc
+    except BrokenPipeError:  # the reader went away (| head): end quietly, as Unix tools do
+        _quiet_stdout()
+        return 141
     except ICRError as exc:
         msg = " ".join(str(exc).split())
         print(f"{PROG}: error: {msg}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
+        from ._outputs import remove_live_temporaries
+
+        remove_live_temporaries()
         print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
         if isinstance(exc, _Abandoned) and not exc.done.is_set():
             # the worker (and any thread pool under it) cannot be stopped from here, and the

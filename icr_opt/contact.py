@@ -52,7 +52,9 @@ class ContactModel:
         from ._validate import integer, real
 
         real("the friction coefficient mu", self.mu, minimum=0.0, open_minimum=True)
-        integer("the number of cone edges L", self.cone_edges, minimum=3)
+        from ._limits import MAX_CONE_EDGES
+
+        integer("the number of cone edges L", self.cone_edges, minimum=3, maximum=MAX_CONE_EDGES)
         if self.soft_mu is not None:
             real("the torsional friction soft_mu", self.soft_mu, minimum=0.0)
 

@@ -54,12 +54,31 @@ def run_experiment(name: str, quiet: bool = True) -> dict[str, Any]:
     return {"name": name, "surface": surf, "point": point, "patch": patch, "finding": finding}
 
 
+def output_names(pictures: bool = True) -> list[str]:
+    """The files ``run_demo`` writes into its folder."""
+    names = []
+    for name in EXPERIMENTS:
+        names += [f"{name}-point.json", f"{name}-patch.json"]
+        if pictures:
+            names += [f"{name}.png", f"{name}-patch.ply"]
+    return names + ["summary.json"]
+
+
 def run_demo(out: str = "icr-demo", quiet: bool = False, pictures: bool = True) -> int:
     """Run both experiments, print the table, write JSON, PNG and PLY files under ``out``."""
+    from ._outputs import check_output, check_output_folder
+    from .exceptions import OutputError
     from .io import write_json
 
     t0 = time.perf_counter()
-    os.makedirs(out, exist_ok=True)
+    check_output_folder(out, "demo output folder")
+    if os.path.isdir(out):  # every file it will write, before the work
+        for name in output_names(pictures):
+            check_output(os.path.join(out, name), "demo output")
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot make the demo output folder {out}: {exc.strerror}") from None
     rows = []
     summary: dict[str, Any] = {}
     for name in EXPERIMENTS:
@@ -112,48 +131,91 @@ def run_demo(out: str = "icr-demo", quiet: bool = False, pictures: bool = True) 
     return 0
 
 
-def render_saved(path: str, png: str | None, ply: str | None) -> None:
-    """Redraw a saved regions JSON (``icr-opt render``)."""
+def read_regions_json(path: str) -> dict[str, Any]:
+    """Read a regions JSON for ``icr-opt render`` and check it against the schema
+    (:mod:`icr_opt._schema`); an InputError names the file and the field."""
     import json
 
+    from ._inputs import check_input_file
+    from ._schema import validate_regions_doc
+    from .exceptions import InputError
+
+    st = check_input_file(path, "regions file")
+    if st.st_size > MAX_REGIONS_JSON_BYTES:
+        raise InputError(
+            f"regions file {path} is {st.st_size / 1e6:.0f} MB, more than any regions JSON "
+            f"({MAX_REGIONS_JSON_BYTES / 1e6:.0f} MB)"
+        )
+    try:
+        with open(path, "rb") as fh:
+            text = fh.read().decode("utf-8")
+        doc = json.loads(text)
+    except UnicodeDecodeError:
+        raise InputError(f"{path} is not an icr-opt regions JSON (not UTF-8 text)") from None
+    except RecursionError:
+        raise InputError(f"{path}: the JSON nests too deeply to be a regions JSON") from None
+    except ValueError as exc:
+        raise InputError(f"{path} is not an icr-opt regions JSON ({exc})") from None
+    except OSError as exc:
+        raise InputError(f"cannot read regions file {path}: {exc.strerror}") from None
+    return validate_regions_doc(doc, path)
+
+
+#: A regions JSON larger than this is refused unread (a 2-million-vertex mesh's regions fit).
+MAX_REGIONS_JSON_BYTES = 1 << 30
+
+
+def render_saved(path: str, png: str | None, ply: str | None) -> None:
+    """Redraw a saved regions JSON (``icr-opt render``), all or nothing.
+
+    The document is checked field by field, every output path and the mesh format before the
+    work; the pictures and meshes are then written in one transaction
+    (:func:`icr_opt._outputs.transaction`): if any of them fails, none is left behind.
+    """
+    from ._outputs import check_output, transaction
+    from ._schema import check_indices_fit
     from .datasets import load_object
     from .exceptions import InputError
 
-    try:
-        with open(path, encoding="utf-8") as fh:
-            doc = json.load(fh)
-        spec = doc["object"]
-        regions = [np.asarray(r, dtype=np.int64) for r in doc["regions"]]
-        centers = np.asarray(doc["centers"], dtype=np.int64)
-        scale = float(doc.get("parameters", {}).get("scale", 1.0) or 1.0)
-    except FileNotFoundError:
-        raise InputError(f"regions file not found: {path}") from None
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise InputError(f"{path} is not an icr-opt regions JSON ({exc})") from None
+    seen: dict[str, str] = {}
+    for what, out in (("--png", png), ("--ply", ply)):
+        if out is not None:
+            real = check_output(out, what).real
+            if real in seen:
+                raise InputError(f"{seen[real]} and {what} name the same file {out}")
+            seen[real] = what
+    if ply is not None:
+        from .render import mesh_format
+
+        mesh_format(ply, "--ply")
+    doc = read_regions_json(path)
+    spec = doc["object"]
+    regions = [np.asarray(r, dtype=np.int64) for r in doc["regions"]]
+    centers = np.asarray(doc["centers"], dtype=np.int64)
+    p = doc.get("parameters", {})
+    scale = float(p.get("scale", 1.0) or 1.0)
     mesh, _ = load_object(spec)
     V = np.asarray(mesh.vertices, dtype=float) * scale
     F = np.asarray(mesh.faces)
-    n = len(V)
-    if any(len(r) and (r.min() < 0 or r.max() >= n) for r in regions):
-        raise InputError(f"{path}: region indices do not fit the mesh {spec} ({n} vertices)")
-    if png:
-        from .io import atomic_write
-        from .render import render_regions
+    check_indices_fit(doc, len(V), path, spec)
+    with transaction():
+        if png:
+            from .io import atomic_write
+            from .render import render_regions
 
-        def write(tmp: str) -> None:
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.figure import Figure
+            def write(tmp: str) -> None:
+                from matplotlib.backends.backend_agg import FigureCanvasAgg
+                from matplotlib.figure import Figure
 
-            fig = Figure(figsize=(7, 7), dpi=120)
-            FigureCanvasAgg(fig)
-            ax = fig.add_subplot(1, 1, 1, projection="3d")
-            p = doc.get("parameters", {})
-            render_regions(V, F, regions, centers, ax=ax,
-                           title=f"{spec}: {p.get('inclusion', '')}, r = {p.get('patch_radius', 0):g}")  # fmt: skip
-            fig.savefig(tmp, format="png")
+                fig = Figure(figsize=(7, 7), dpi=120)
+                FigureCanvasAgg(fig)
+                ax = fig.add_subplot(1, 1, 1, projection="3d")
+                title = f"{spec}: {p.get('inclusion', '')}, r = {p.get('patch_radius', 0):g}"
+                render_regions(V, F, regions, centers, ax=ax, title=title)
+                fig.savefig(tmp, format="png")
 
-        atomic_write(png, write)
-    if ply:
-        from .render import export_colored_mesh
+            atomic_write(png, write)
+        if ply:
+            from .render import export_colored_mesh
 
-        export_colored_mesh(V, F, regions, ply)
+            export_colored_mesh(V, F, regions, ply)

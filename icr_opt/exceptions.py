@@ -17,6 +17,7 @@ __all__ = [
     "TaskNotContained",
     "NotForceClosure",
     "HullTooLarge",
+    "OutputError",
 ]
 
 
@@ -56,4 +57,12 @@ class HullTooLarge(ICRError):
     """The estimated size of a grasp wrench space hull exceeds the ``max_facets`` limit.
 
     Raised before qhull starts (see :mod:`icr_opt.guard`).
+    """
+
+
+class OutputError(ICRError, OSError):
+    """An output file cannot be written: its path is unusable (a folder, a missing or read-only
+    folder, a name too long) or the write failed (disk full, a file size limit, a broken pipe).
+
+    Raised before the work when the path is checked up front (see :mod:`icr_opt._outputs`).
     """

@@ -111,6 +111,10 @@ def verify_family(
 
     See the module docstring for the stages; ``full=True`` certifies on the whole GWS only.
     """
+    from ._limits import check_family_size, check_seed
+
+    n = check_family_size(n)
+    seed = check_seed(seed) or 0
     p = result.prototype
     surf = p.surface
     members = sample_family(result.regions, n, seed)

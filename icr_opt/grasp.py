@@ -111,7 +111,11 @@ def grasp_spaces(
     HullTooLarge
         The patch grasp's hull is estimated above ``max_facets``.
     """
+    from ._limits import check_wrench_budget
+    from .guard import check_max_facets
+
     t0 = time.perf_counter()
+    check_max_facets(max_facets)  # also when no patch hull will be estimated (r = 0)
     conv = surface.conventions
     I = surface.check_indices(centers)
     vals = I.tolist()
@@ -123,6 +127,7 @@ def grasp_spaces(
         mu, cone_edges, conv.center_wrench if center_wrench is None else center_wrench, soft_mu
     )
     metric = patch_metric or conv.patch_metric
+    check_wrench_budget(surface.n_vertices, model.n_wrenches, len(I))  # before the table exists
     W = surface_wrenches(surface, model)
     # without the centre wrench, L >= 4 edge wrenches of a point lie on one circle of a 2-D
     # plane, and the hull's facets through it are not simplicial: the small hull would refuse

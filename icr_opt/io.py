@@ -1,10 +1,12 @@
-"""Atomic output: every file is written to a temporary file beside it, then renamed."""
+"""Atomic output: every file is written to a temporary file beside it, then renamed.
+
+The mechanism (path checks, special files, signals, transactions) is :mod:`icr_opt._outputs`.
+"""
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Callable
 from typing import Any
 
@@ -14,23 +16,15 @@ __all__ = ["atomic_write", "write_json", "to_jsonable"]
 
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[str], None]) -> None:
-    """Call ``write(tmp_path)`` and rename the result onto ``path``; nothing half-written stays."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    suffix = os.path.splitext(path)[1]
-    fd, tmp = tempfile.mkstemp(prefix=".icr-", suffix=suffix, dir=folder)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Call ``write(tmp_path)`` and move the result onto ``path``; nothing half-written stays.
+
+    A regular (or new) file is replaced by a rename; a device, FIFO or ``/proc/self/fd/N`` is
+    written through (see :func:`icr_opt._outputs.atomic_write`). Raises
+    :class:`~icr_opt.exceptions.OutputError` when ``path`` cannot be written.
+    """
+    from ._outputs import atomic_write as _write
+
+    _write(path, write)
 
 
 def to_jsonable(x: Any) -> Any:

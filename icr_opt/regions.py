@@ -779,9 +779,12 @@ def _check_inclusion(
         )
     if inclusion == "coulomb" and soft_mu:
         raise InputError("the coulomb test models the plain friction cone; drop the soft finger")
-    if inclusion == "simple":
-        return None, None  # the simple test solves nothing
     from .backends import get_backend
+
+    if inclusion == "simple":
+        if fallback_solver is not None:  # checked when given, even if no LP will need it
+            get_backend(fallback_solver)
+        return None, None  # the simple test solves nothing
 
     solver = solver or default_solver(inclusion)
     need = "socp" if inclusion == "coulomb" else "lp"
@@ -891,8 +894,9 @@ def compute_regions(
 
     Parameters
     ----------
-    surface : Surface
-        The object, with its conventions (origin, normals, centre wrench, patch metric).
+    surface : Surface, trimesh.Trimesh or path
+        The object, with its conventions (origin, normals, centre wrench, patch metric); a mesh
+        or a mesh path gets the default ``paper`` conventions. Anything else is an InputError.
     centers : (F,) int
         Prototype centre points ``I`` (vertex indices).
     mu, cone_edges : float, int
@@ -900,7 +904,9 @@ def compute_regions(
     patch_radius : float
         ``r`` of eq. 7 in the mesh's units; 0 is the point contact (ICR^0).
     alpha, tws_radius : float
-        The ball TWS radius: ``alpha * d_I`` or absolute. ``task`` overrides both.
+        The ball TWS radius: ``alpha * d_I`` or absolute (give one, not both). ``task``
+        (a :class:`~icr_opt.task.BallTask` or :class:`~icr_opt.task.PolytopeTask`) overrides
+        both.
     inclusion : ``"simple"``, ``"exact"``, ``"exact-patch"`` or ``"coulomb"``
         See :mod:`icr_opt.inclusion`.
     solver : str
@@ -930,6 +936,15 @@ def compute_regions(
         ``exact`` growth, Farkas vectors reused).
         ``False`` sends every LP to ``solver``, for comparing backends.
     """
+    from ._inputs import as_surface, check_region_options
+
+    surface = as_surface(surface)
+    solver_opts = check_region_options(
+        alpha=alpha, tws_radius=tws_radius, task=task, inclusion=inclusion, solver=solver,
+        solver_opts=solver_opts, fallback_solver=fallback_solver, soft_mu=soft_mu,
+        parallel=parallel, progress=progress, object_name=object_name, max_facets=max_facets,
+        certify=certify,
+    )  # fmt: skip
     if alpha is None and tws_radius is None and task is None:
         alpha = 0.5
     t0 = time.perf_counter()

@@ -457,3 +457,31 @@ def export_colored_mesh(
             fh.write(blob)
 
     return _atomic_write(path, write)
+
+
+#: Mesh formats a coloured mesh can be written as: trimesh's single-file exporters.
+MESH_FORMATS = ("ply", "obj", "off", "stl", "glb", "dae", "3mf")
+
+
+def mesh_format(path: str | os.PathLike[str], what: str = "mesh output") -> str:
+    """The export format of a coloured mesh named ``path``, from its extension.
+
+    Raises
+    ------
+    InputError
+        No extension, or one that is not a mesh format written as one file
+        (:data:`MESH_FORMATS`). Checked before any work (``icr-opt render --ply``).
+    """
+    p = os.fspath(path)
+    ext = os.path.splitext(p)[1].lower().lstrip(".")
+    if not ext:
+        raise InputError(
+            f"{what}: cannot tell the mesh format of {p}: no extension (use one of "
+            f"{', '.join('.' + f for f in MESH_FORMATS)})"
+        )
+    if ext not in MESH_FORMATS:
+        raise InputError(
+            f"{what}: cannot write a mesh as .{ext} ({p}); use one of "
+            f"{', '.join('.' + f for f in MESH_FORMATS)}"
+        )
+    return ext

@@ -7,6 +7,7 @@ as loaded with ``trimesh.load(path, process=False, force="mesh")`` (STL: then
 
 from __future__ import annotations
 
+import logging
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -31,6 +32,12 @@ __all__ = [
     "UndefinedNormalsWarning",
     "WindingWarning",
 ]
+
+
+_log = logging.getLogger("icr_opt")
+#: A mesh with this many faces says what it is doing (logger ``icr_opt``, level INFO; the
+#: command line shows it unless ``--quiet``): its preparation takes a second or more.
+_PROGRESS_FACES = 500_000
 
 
 class MeshWarning(UserWarning):
@@ -58,10 +65,9 @@ def load_mesh(path: str | os.PathLike[str], *, fix_normals: bool = False) -> Any
     path = os.fspath(path)
     if not isinstance(path, str):
         path = os.fsdecode(path)
-    if not os.path.isfile(path):
-        raise MeshError(f"mesh file not found: {path}")
+    file_type = _mesh_file_type(path)
     try:
-        mesh = trimesh.load(path, process=False, force="mesh")
+        mesh = trimesh.load(path, file_type=file_type, process=False, force="mesh")
     except Exception as exc:  # trimesh raises many types for unparsable files
         msg = " ".join(str(exc).split()) or type(exc).__name__
         if isinstance(exc, IndexError):
@@ -78,6 +84,41 @@ def load_mesh(path: str | os.PathLike[str], *, fix_normals: bool = False) -> Any
     if fix_normals:
         repair_normals(mesh)
     return mesh
+
+
+def _mesh_file_type(path: str) -> str:
+    """The format of a mesh file from its extension, after checking it is a regular file.
+
+    Raises :class:`MeshError` for a missing file, a folder, a FIFO or device ("not a regular
+    file") and a name without an extension (trimesh would take its folder for the type).
+    """
+    from ._inputs import check_input_file
+
+    check_input_file(path, "mesh file", MeshError)
+    ext = os.path.splitext(path)[1].lower().lstrip(".")
+    if not ext:
+        raise MeshError(
+            f"cannot tell the format of mesh file {path}: its name has no extension (rename it "
+            "to .obj, .stl, .ply, .off, .glb, ...)"
+        )
+    return ext
+
+
+def _check_coordinates(V: np.ndarray, name: str, scale: float | None = None) -> None:
+    """Refuse coordinates whose squares or cubes (areas, volumes) would overflow a float."""
+    from ._limits import MAX_COORDINATE
+
+    big = float(np.abs(V).max()) if V.size else 0.0
+    if big > MAX_COORDINATE:
+        if scale is not None and scale != 1.0:
+            raise InputError(
+                f"{name}: scale {scale:g} makes coordinates up to {big:.3g}, more than "
+                f"{MAX_COORDINATE:g} (areas and volumes would overflow): use a smaller scale"
+            )
+        raise MeshError(
+            f"{name}: coordinates up to {big:.3g} are too large (at most {MAX_COORDINATE:g}; "
+            "areas and volumes would overflow): rescale the mesh"
+        )
 
 
 def check_mesh(mesh: Any, name: str = "mesh") -> None:
@@ -102,6 +143,7 @@ def check_mesh(mesh: Any, name: str = "mesh") -> None:
         raise MeshError(f"{name}: expected (n, 3) vertices and (m, 3) triangles")
     if not np.issubdtype(V.dtype, np.number) or not np.all(np.isfinite(V)):
         raise MeshError(f"{name}: the mesh has non-finite vertex coordinates")
+    _check_coordinates(V, name)
     if not np.issubdtype(F.dtype, np.integer) or F.min() < 0 or F.max() >= len(V):
         raise MeshError(f"{name}: a face refers to a vertex that does not exist")
     if len(F) < 2 or len(V) < 4:
@@ -109,9 +151,11 @@ def check_mesh(mesh: Any, name: str = "mesh") -> None:
             f"{name}: {len(F)} face(s) on {len(V)} vertices is no object surface to grasp "
             "(a single triangle?)"
         )
-    tri = V[F]
-    if not np.any(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])):
-        raise MeshError(f"{name}: every face has zero area: there is no surface")
+    for part in (F[:1024], F):  # a few faces usually settle it
+        tri = V[part]
+        if np.any(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])):
+            return
+    raise MeshError(f"{name}: every face has zero area: there is no surface")
 
 
 def repair_normals(mesh: Any) -> Any:
@@ -137,25 +181,84 @@ def inspect_mesh(vertices: np.ndarray, faces: np.ndarray, graph: sp.csr_matrix) 
     ``inconsistent_edges`` (a manifold edge both faces traverse in the same direction) and
     ``inverted_components`` (closed, consistently wound, negative volume: wound inward).
     """
+
+    return _inspect(vertices, faces, graph)[0]
+
+
+def _edge_ends(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The directed edges of every face, 0-1s then 1-2s then 2-0s: ``(tail, head)``, (3m,) each."""
+    F = np.asarray(faces, dtype=np.int64)
+    return (
+        np.concatenate([F[:, 0], F[:, 1], F[:, 2]]),
+        np.concatenate([F[:, 1], F[:, 2], F[:, 0]]),
+    )
+
+
+def _count_duplicate_rows(V: np.ndarray) -> int:
+    """Rows equal to an earlier row (``len(V) - len(np.unique(V, axis=0))``, by one lexsort)."""
+    if len(V) < 2:
+        return 0
+    Vs = V[np.lexsort(V.T[::-1])]
+    return int((Vs[1:] == Vs[:-1]).all(axis=1).sum())
+
+
+@dataclass
+class _Edges:
+    """The undirected edges of a mesh (degenerate ones, ``a-a``, left out), each an int64 key
+    ``min * n + max``, ascending; how many faces hold each, and how many of those traverse it
+    from ``min`` to ``max``; and whether the mesh is watertight as trimesh defines it (every
+    edge, degenerate ones included, in exactly two faces)."""
+
+    keys: np.ndarray
+    count: np.ndarray
+    forward: np.ndarray
+    watertight: bool
+
+
+def _edge_table(faces: np.ndarray, n: int) -> _Edges:
+    """:class:`_Edges` of ``faces`` on ``n`` vertices: one 1-D sort of ``3 m`` int64 keys
+    (``np.unique`` over rows sorts structured records, many times slower)."""
+    tail, head = _edge_ends(faces)
+    lo, hi = np.minimum(tail, head), np.maximum(tail, head)
+    keep = lo != hi
+    degenerate = lo[~keep]
+    key = lo[keep] * n + hi[keep]
+    forward_flag = tail[keep] < head[keep]
+    order = np.argsort(key)
+    ks = key[order]
+    if ks.size == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return _Edges(empty, empty, empty, False)
+    start = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))
+    count = np.diff(np.append(start, ks.size))
+    forward = np.add.reduceat(forward_flag[order].astype(np.int64), start)
+    watertight = bool(np.all(count == 2))
+    if watertight and degenerate.size:
+        watertight = bool(np.all(np.unique(degenerate, return_counts=True)[1] == 2))
+    return _Edges(ks[start], count, forward, watertight)
+
+
+def _inspect(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    graph: sp.csr_matrix,
+    edges: _Edges | None = None,
+) -> tuple[dict[str, int], bool]:
+    """:func:`inspect_mesh`, and whether the mesh is watertight (see :class:`_Edges`)."""
     from scipy.sparse import csgraph
 
     V, F = vertices, faces
+    n = len(V)
     tri = V[F]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     extent = float(np.ptp(V, axis=0).max()) or 1.0
     zero_area = ~(area2 > 1e-14 * extent**2)  # also catches NaN
-    _, first = np.unique(V, axis=0, return_index=True)
+    n_duplicates = _count_duplicate_rows(V)
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
 
-    d = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    face_of = np.tile(np.arange(len(F)), 3)
-    keep = d[:, 0] != d[:, 1]
-    d, face_of = d[keep], face_of[keep]
-    key = np.sort(d, axis=1)
-    _, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
-    forward = np.bincount(inv, weights=(d[:, 0] < d[:, 1]), minlength=len(count))
+    e = _edge_table(F, n) if edges is None else edges
+    count, forward, watertight = e.count, e.forward, e.watertight
     inconsistent = (count == 2) & ((forward == 0) | (forward == 2))
 
     n_comp, label = csgraph.connected_components(graph, directed=False)
@@ -166,9 +269,9 @@ def inspect_mesh(vertices: np.ndarray, faces: np.ndarray, graph: sp.csr_matrix) 
         vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0
         per = np.bincount(comp_of_face, weights=vol, minlength=n_comp)
         inverted = int((per < 0).sum())
-    return {
+    info = {
         "zero_area_faces": int(zero_area.sum()),
-        "duplicate_vertices": int(len(V) - len(first)),
+        "duplicate_vertices": n_duplicates,
         "unreferenced_vertices": n_isolated,
         "non_manifold_edges": int((count > 2).sum()),
         "boundary_edges": int((count == 1).sum()),
@@ -176,6 +279,29 @@ def inspect_mesh(vertices: np.ndarray, faces: np.ndarray, graph: sp.csr_matrix) 
         "inconsistent_edges": int(inconsistent.sum()),
         "inverted_components": inverted,
     }
+    return info, watertight
+
+
+def _volume_and_center(mesh: Any) -> tuple[float, np.ndarray]:
+    """``mesh.volume`` and ``mesh.center_mass``, bit for bit: the same operations as
+    ``trimesh.triangles.mass_properties`` (the divergence theorem on each triangle, about an
+    offset near the mesh), without the inertia, which is most of its cost on a large mesh."""
+    tri = np.asarray(mesh.triangles, dtype=np.float64)
+    crosses = mesh.triangles_cross  # trimesh's, of the triangles before the offset
+    sample = tri[:: len(tri) // 10 + 1].reshape((-1, 3))
+    offset = (sample.min(axis=0) + sample.max(axis=0)) / 2.0
+    tri = tri - offset
+    f1 = tri[:, 0, :] + tri[:, 1, :] + tri[:, 2, :]
+    squares = tri[:, 0, :] ** 2 + tri[:, 1, :] ** 2
+    f2 = squares + tri[:, 0, :] * tri[:, 1, :] + tri[:, 2, :] * f1
+    integral = np.zeros((4, len(f1)))
+    integral[0] = crosses[:, 0] * f1[:, 0]
+    integral[1:4] = (crosses * f2).T
+    integrated = integral.sum(axis=1) / np.array([6, 24, 24, 24], dtype=np.float64)
+    volume = float(integrated[0])
+    with np.errstate(all="ignore"):
+        center = integrated[1:4] / integrated[0] + offset
+    return volume, center
 
 
 def _warn_degenerate(name: str, info: dict[str, int], face_normals: bool) -> None:
@@ -284,10 +410,13 @@ def edge_graph(vertices: np.ndarray, faces: np.ndarray) -> sp.csr_matrix:
     -------
     (n, n) ``scipy.sparse.csr_matrix``; entry ``(i, j)`` is ``||v_i - v_j||`` for an edge.
     """
+    return _graph_of(vertices, _edge_table(faces, len(vertices)).keys)
+
+
+def _graph_of(vertices: np.ndarray, keys: np.ndarray) -> sp.csr_matrix:
+    """:func:`edge_graph` from the edge keys of :class:`_Edges`."""
     n = len(vertices)
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    e = e[e[:, 0] != e[:, 1]]
-    e = np.unique(np.sort(e, axis=1), axis=0)
+    e = np.stack([keys // n, keys % n], axis=1)
     w = np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1)
     # a zero-length edge must still connect: csgraph drops explicit zeros
     w = np.maximum(w, np.finfo(float).tiny)
@@ -373,8 +502,13 @@ class Surface:
         V = np.asarray(mesh.vertices, dtype=float)
         F = np.asarray(mesh.faces, dtype=np.int64)
         V = V * float(scale)
-        graph = edge_graph(V, F)
-        info = inspect_mesh(V, F, graph)
+        _check_coordinates(V, name, scale)
+        big = len(F) >= _PROGRESS_FACES
+        if big:
+            _log.info("%s: %d faces: edges, normals and the wrench origin ...", name, len(F))
+        edges = _edge_table(F, len(V))
+        graph = _graph_of(V, edges.keys)
+        info, watertight = _inspect(V, F, graph, edges)
         _warn_degenerate(name, info, conventions.normals == "faces")
 
         if conventions.normals == "file":
@@ -410,8 +544,16 @@ class Surface:
             origin = np.zeros(3)
         else:
             # centre of mass needs a closed mesh with a volume; a flat one has none
-            solid = mesh.is_watertight and abs(float(mesh.volume)) > 0
-            origin = np.asarray(mesh.center_mass if solid else mesh.centroid, dtype=float) * scale
+            volume, center = _volume_and_center(mesh) if watertight else (0.0, None)
+            solid = abs(volume) > 0
+            origin = np.asarray(center if solid else mesh.centroid, dtype=float) * scale
+        from ._limits import MAX_COORDINATE
+
+        if not float(np.abs(origin).max()) <= MAX_COORDINATE:
+            raise InputError(
+                f"{name}: the wrench origin {origin.tolist()} is too far out (coordinates at "
+                f"most {MAX_COORDINATE:g})"
+            )
         lam = float(np.linalg.norm(V - origin, axis=1).max())
         if not (np.isfinite(lam) and lam > 0):
             raise MeshError(f"{name}: every vertex lies at the origin")

@@ -61,6 +61,10 @@ def ball_task(d_I: float, alpha: float | None = None, tws_radius: float | None =
     """The ball TWS of the paper: ``rho = alpha d_I`` or an absolute ``tws_radius``."""
     from ._validate import real
 
+    if tws_radius is not None and alpha is not None:
+        raise InputError(
+            f"give alpha or tws_radius, not both (alpha={alpha!r}, tws_radius={tws_radius!r})"
+        )
     if tws_radius is not None:
         return BallTask(real("the TWS radius", tws_radius, minimum=0.0, open_minimum=True), None)
     if alpha is None:

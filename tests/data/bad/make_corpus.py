@@ -4,6 +4,10 @@ Run ``python tests/data/bad/make_corpus.py`` from the repository root; the outpu
 so the tests never run this. Every file is deterministic (no random seed is involved: the
 "garbage" bytes come from a fixed formula) and a few kilobytes at most.
 
+``hardening.json`` (written by ``make_hardening.py``, called from here) holds the cases of other
+shapes: outputs, special files, signals, regions JSON read by ``render``, numbers, meshes and the
+library API (see its docstring).
+
 ``cases.json`` lists each case:
 
 - ``id``: a short name;
@@ -122,6 +126,7 @@ def files() -> dict[str, str | bytes]:
         "unknown_format.xyz": "0 0 0\n1 0 0\n0 1 0\n",
         "all_at_origin.obj": "v 0 0 0\nv 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\nf 1 3 4\n",
         "undefined_normal.obj": undefined,
+        "huge_coordinates.obj": obj_text(tet_V * 1e300, tet_F),
     }
 
 
@@ -239,7 +244,7 @@ def cases() -> list[dict[str, Any]]:
 
 def main() -> None:
     for old in HERE.iterdir():
-        if old.name not in ("make_corpus.py", "__pycache__"):
+        if old.name not in ("make_corpus.py", "make_hardening.py", "__pycache__"):
             old.unlink()
     for name, data in files().items():
         raw = data.encode() if isinstance(data, str) else data
@@ -253,6 +258,9 @@ def main() -> None:
     text = json.dumps(doc, indent=1, allow_nan=True) + "\n"
     (HERE / "cases.json").write_text(text)
     print(f"wrote {len(doc['cases'])} cases and {len(files())} files to {HERE}")
+    from make_hardening import write_hardening
+
+    write_hardening(HERE)
 
 
 if __name__ == "__main__":
