@@ -127,6 +127,7 @@ def files() -> dict[str, str | bytes]:
         "all_at_origin.obj": "v 0 0 0\nv 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\nf 1 3 4\n",
         "undefined_normal.obj": undefined,
         "huge_coordinates.obj": obj_text(tet_V * 1e300, tet_F),
+        "large_coordinates.obj": obj_text(tet_V * 1e10, tet_F),
     }
 
 
