@@ -110,6 +110,38 @@ def test_sigkill_mid_write_temporaries_go_with_the_next_run(tmp_path: Path) -> N
     _assert_complete(out)
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_mid_render_leaves_nothing(tmp_path: Path, signum: int) -> None:
+    """``render`` writes in the main thread: a signal there removes its temporaries too, and
+    neither output appears (all or nothing)."""
+    doc = {"object": "builtin:cup", "centers": [11, 113, 531], "regions": [[11], [113], [531]]}
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    out = tmp_path / "out"
+    out.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "ICR_OPT_DEBUG"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "icr_opt.cli", "render", str(tmp_path / "r.json"),
+         "--png", str(out / "cup.png"), "--ply", str(out / "cup.ply")],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+    )  # fmt: skip
+    seen: list[str] = []
+    try:
+        deadline = time.monotonic() + 120
+        while proc.poll() is None and time.monotonic() < deadline and not seen:
+            seen = temporaries(out)
+            time.sleep(0.002)
+        if seen:
+            proc.send_signal(signum)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert seen, "render ended before its write was caught"
+    assert proc.returncode == (130 if signum == signal.SIGINT else 128 + signum)
+    assert list(out.iterdir()) == []
+
+
 def test_stale_temporaries_go_only_when_their_process_is_gone(tmp_path: Path) -> None:
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
