@@ -263,7 +263,7 @@ def _process_gone(pid: int) -> bool:
 
 def remove_stale_temporaries(folder: str) -> list[str]:
     """Remove the ``.icr-<pid>-*.tmp`` files in ``folder`` whose process is gone; return them."""
-    removed = []
+    removed: list[str] = []
     try:
         names = os.listdir(folder)
     except OSError:
