@@ -290,10 +290,11 @@ def _volume_and_center(mesh: Any) -> tuple[float, np.ndarray]:
     crosses = mesh.triangles_cross  # trimesh's, of the triangles before the offset
     sample = tri[:: len(tri) // 10 + 1].reshape((-1, 3))
     offset = (sample.min(axis=0) + sample.max(axis=0)) / 2.0
-    tri = tri - offset
-    f1 = tri[:, 0, :] + tri[:, 1, :] + tri[:, 2, :]
-    squares = tri[:, 0, :] ** 2 + tri[:, 1, :] ** 2
-    f2 = squares + tri[:, 0, :] * tri[:, 1, :] + tri[:, 2, :] * f1
+    # the corners as contiguous arrays: the same values and operations, in the same order
+    t0, t1, t2 = (np.ascontiguousarray(tri[:, k, :]) - offset for k in range(3))
+    f1 = t0 + t1 + t2
+    squares = t0**2 + t1**2
+    f2 = squares + t0 * t1 + t2 * f1
     integral = np.zeros((4, len(f1)))
     integral[0] = crosses[:, 0] * f1[:, 0]
     integral[1:4] = (crosses * f2).T
