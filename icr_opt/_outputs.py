@@ -354,6 +354,8 @@ def signal_cleanup(prog: str = "icr-opt") -> Iterator[None]:
         for s, h in old.items():
             with contextlib.suppress(ValueError, OSError, TypeError):
                 signal.signal(s, h)
+        with _LOCK:  # the command is over: later writes (a library caller's) may go ahead
+            _CLOSING = False
 
 
 # -- writing -------------------------------------------------------------------------------
