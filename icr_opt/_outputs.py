@@ -21,15 +21,12 @@ import contextlib
 import errno
 import os
 import re
-import secrets
 import signal
 import stat
 import sys
-import tempfile
 import threading
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from .exceptions import OutputError
 
@@ -50,8 +47,7 @@ __all__ = [
 TEMP_PATTERN = re.compile(r"^\.icr-(\d+)-[0-9a-f]{8,32}\.tmp$")
 
 
-@dataclass(frozen=True)
-class Target:
+class Target(NamedTuple):
     """Where an output goes.
 
     ``path`` is the name as given; ``real`` the file the bytes end in (symbolic links resolved,
@@ -240,7 +236,7 @@ _SWEPT: set[str] = set()  # folders already cleared of stale temporaries
 
 
 def _temp_name() -> str:
-    return f".icr-{os.getpid()}-{secrets.token_hex(4)}.tmp"
+    return f".icr-{os.getpid()}-{os.urandom(4).hex()}.tmp"
 
 
 def _process_gone(pid: int) -> bool:
@@ -400,7 +396,12 @@ class _Transaction:
         for t, _, _ in self.pending:
             if not target.stdout and os.path.realpath(t.real) == real:
                 raise OutputError(f"{t.path} and {target.path} name the same file")
-        folder = tempfile.gettempdir() if target.special or target.stdout else os.path.dirname(real)
+        if target.special or target.stdout:  # buffered in the temp folder until the commit
+            import tempfile
+
+            folder = tempfile.gettempdir()
+        else:
+            folder = os.path.dirname(real)
         try:
             tmp = _new_temp(folder)
         except OSError as exc:
