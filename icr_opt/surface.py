@@ -105,10 +105,21 @@ def _mesh_file_type(path: str) -> str:
 
 
 def _check_coordinates(V: np.ndarray, name: str, scale: float | None = None) -> None:
-    """Refuse coordinates whose squares or cubes (areas, volumes) would overflow a float."""
+    """Refuse coordinates whose squares or cubes (areas, volumes) would overflow a float, or
+    whose squares would all underflow to zero."""
     from ._limits import MAX_COORDINATE
 
     big = float(np.abs(V).max()) if V.size else 0.0
+    if 0.0 < big < 1.0 / MAX_COORDINATE:  # lengths' squares would underflow to 0
+        if scale is not None and scale != 1.0:
+            raise InputError(
+                f"{name}: scale {scale:g} makes every coordinate smaller than "
+                f"{1.0 / MAX_COORDINATE:g} (areas would underflow to 0): use a larger scale"
+            )
+        raise MeshError(
+            f"{name}: every coordinate is below {1.0 / MAX_COORDINATE:g} (areas would underflow "
+            "to 0): rescale the mesh"
+        )
     if big > MAX_COORDINATE:
         if scale is not None and scale != 1.0:
             raise InputError(

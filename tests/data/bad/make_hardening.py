@@ -170,6 +170,7 @@ def cases() -> list[dict[str, Any]]:
         cli("scale-overflow-regions", "numbers",
             ["regions", "{bad}/large_coordinates.obj", "--centers", "0,1,2", "-q", "--scale",
              "1e45"], "scale"),
+        cli("scale-underflow", "numbers", [*Q, "--scale", "1e-300"], "scale"),
         cli("origin-overflow", "numbers", [*Q, "--origin", "1e300,0,0"], "origin"),
         cli("cone-edges-absurd", "numbers", [*Q, "--cone-edges", "100000000"], "--cone-edges"),
         cli("cone-edges-absurd-regions", "numbers", [*R, "--cone-edges", "20000"],
