@@ -205,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("regions_json", metavar="REGIONS.json")
     v.add_argument("--png", default=None, metavar="OUT", type=_output("--png"))
     v.add_argument("--ply", default=None, metavar="OUT", type=_output("--ply"),
-                   help="coloured mesh; the format follows the extension (default .ply)")  # fmt: skip
+                   help="coloured mesh; the format follows the extension (.ply, .obj, .off, .glb, ...)")  # fmt: skip
     return root
 
 
