@@ -135,6 +135,22 @@ def _check_name_length(path: str, folder: str, what: str) -> None:
         )
 
 
+_FD_LINK = re.compile(r"^/proc/(self|thread-self|\d+)(/task/\d+)?/fd/\d+$")
+
+
+def _through_fd_link(path: str) -> bool:
+    """Whether ``path`` is, or links to, a ``/proc/<pid>/fd/N`` file descriptor link (written
+    through as the descriptor's file, even when that is a regular file)."""
+    p = os.path.abspath(path)
+    for _ in range(40):
+        if _FD_LINK.match(p):
+            return True
+        if not os.path.islink(p):
+            return False
+        p = os.path.normpath(os.path.join(os.path.dirname(p), os.readlink(p)))
+    return False
+
+
 def check_output(path: Any, what: str = "output", *, allow_stdout: bool = False) -> Target:
     """Check that ``path`` can be written, before any work; return where the bytes will go.
 
@@ -174,7 +190,9 @@ def check_output(path: Any, what: str = "output", *, allow_stdout: bool = False)
                 raise OutputError(f"{what}: cannot write {p}: permission denied")
             return Target(p, p, special=True)
         real = os.path.realpath(p)
-        if not os.path.isfile(real):  # /proc/self/fd/N of a deleted file, and the like
+        if _through_fd_link(p) or not os.path.isfile(real):  # /proc/self/fd/N: written through
+            if not os.access(p, os.W_OK):
+                raise OutputError(f"{what}: cannot write {p}: permission denied")
             return Target(p, p, special=True)
         if _no_write_bits(st) or not os.access(real, os.W_OK):
             raise OutputError(f"{what}: cannot write {p}: the file is read-only")

@@ -332,3 +332,15 @@ def test_a_closed_stdout_ends_quietly_in_process(
     err = capsys.readouterr().err
     assert rc == 141
     assert "error" not in err and "Traceback" not in err, err
+
+
+def test_a_descriptor_link_to_a_regular_file_is_written_through(tmp_path: Path) -> None:
+    """``/proc/self/fd/N`` is the descriptor's file: written into, never renamed over."""
+    target = tmp_path / "fd.json"
+    with open(target, "wb") as fh:
+        inode = os.fstat(fh.fileno()).st_ino
+        proc = icr(*QUALITY, "--json", f"/proc/self/fd/{fh.fileno()}", pass_fds=(fh.fileno(),))
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(target.read_text())["centers"] == [28, 25, 33, 38]
+    assert target.stat().st_ino == inode  # the same file, not a new one renamed over it
+    assert temporaries(tmp_path) == []
