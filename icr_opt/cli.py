@@ -75,11 +75,22 @@ def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
         help="patch radius r in the mesh's units after --scale (0 = point contact)",
     )  # fmt: skip
     p.add_argument("--conventions", choices=["paper", "icrcpp"], default="paper",
-                   help="convention profile (see CONVENTIONS.md)")  # fmt: skip
+                   help="convention profile (see docs/conventions.md)")  # fmt: skip
     p.add_argument("--origin", default=None, help="wrench origin: centroid, zero or x,y,z")
-    p.add_argument("--normals", choices=["faces", "file"], default=None)
-    p.add_argument("--patch-metric", choices=["edge", "euclidean"], default=None)
-    p.add_argument("--center-wrench", choices=["yes", "no"], default=None)
+    p.add_argument(
+        "--normals", choices=["faces", "file"], default=None,
+        help="inward normals: faces = from the faces (trimesh's area-weighted vertex normals), "
+        "file = the file's own vertex normals (default: the profile's)",
+    )  # fmt: skip
+    p.add_argument(
+        "--patch-metric", choices=["edge", "euclidean"], default=None,
+        help="patch distance: edge = shortest edge path (eq. 7), euclidean = connected ball "
+        "(default: the profile's)",
+    )  # fmt: skip
+    p.add_argument(
+        "--center-wrench", choices=["yes", "no"], default=None,
+        help="add each contact's pure normal force to its wrenches (default: the profile's)",
+    )  # fmt: skip
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply coordinates, e.g. 1000 for metres -> millimetres")  # fmt: skip
     p.add_argument("--solver", default=None, help="LP/SOCP backend (see icr-opt backends)")
@@ -162,17 +173,29 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=raw, epilog="example:\n  icr-opt demo --out icr-demo",
     )  # fmt: skip
     d.add_argument("--out", default="icr-demo", help="output folder (default ./icr-demo)")
-    d.add_argument("--quiet", "-q", action="store_true")
+    d.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
     d.add_argument("--no-pictures", action="store_true", help="skip PNG/PLY output")
 
     v = sub.add_parser(
-        "render", help="redraw a saved regions JSON as PNG and/or coloured PLY",
+        "render", help="redraw a saved regions JSON as PNG, coloured PLY and/or GLB",
         formatter_class=raw,
-        epilog="example:\n  icr-opt render icr-demo/cup-patch.json --png cup.png --ply cup.ply",
+        epilog="example:\n  icr-opt render icr-demo/cup-patch.json --png cup.png --ply cup.ply "
+        "--glb cup.glb",
     )  # fmt: skip
-    v.add_argument("regions_json", metavar="REGIONS.json")
-    v.add_argument("--png", default=None)
-    v.add_argument("--ply", default=None)
+    v.add_argument("regions_json", metavar="REGIONS.json",
+                   help="a regions JSON written by icr-opt regions --json or icr-opt demo")  # fmt: skip
+    v.add_argument(
+        "--png", default=None, metavar="PATH",
+        help="picture: views that see every centre, numbered centres, one small panel a finger",
+    )  # fmt: skip
+    v.add_argument(
+        "--ply", default=None, metavar="PATH",
+        help="mesh with per-vertex finger colours and a per-vertex finger bitmask 'fingers'",
+    )  # fmt: skip
+    v.add_argument(
+        "--glb", default=None, metavar="PATH",
+        help="glTF binary with per-vertex finger colours (any glTF viewer) and bitmask '_fingers'",
+    )  # fmt: skip
     return root
 
 
@@ -486,9 +509,9 @@ class _Abandoned(KeyboardInterrupt):
 def cmd_render(a: argparse.Namespace) -> int:
     from .demo import render_saved
 
-    if a.png is None and a.ply is None:
-        raise InputError("render: give --png OUT and/or --ply OUT")
-    render_saved(a.regions_json, a.png, a.ply)
+    if a.png is None and a.ply is None and a.glb is None:
+        raise InputError("render: give --png OUT, --ply OUT and/or --glb OUT")
+    render_saved(a.regions_json, a.png, a.ply, a.glb)
     return 0
 
 

@@ -1,4 +1,4 @@
-"""The two convention profiles of the numerical contract (``CONVENTIONS.md``).
+"""The two convention profiles of the numerical contract (``docs/conventions.md``).
 
 ==================  ===============================  =====================================
 choice              ``paper`` (default)              ``icrcpp``

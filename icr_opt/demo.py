@@ -112,8 +112,8 @@ def run_demo(out: str = "icr-demo", quiet: bool = False, pictures: bool = True) 
     return 0
 
 
-def render_saved(path: str, png: str | None, ply: str | None) -> None:
-    """Redraw a saved regions JSON (``icr-opt render``)."""
+def render_saved(path: str, png: str | None, ply: str | None, glb: str | None = None) -> None:
+    """Redraw a saved regions JSON (``icr-opt render``): a PNG, a coloured PLY and/or a GLB."""
     import json
 
     from .datasets import load_object
@@ -138,22 +138,14 @@ def render_saved(path: str, png: str | None, ply: str | None) -> None:
         raise InputError(f"{path}: region indices do not fit the mesh {spec} ({n} vertices)")
     if png:
         from .io import atomic_write
-        from .render import render_regions
+        from .render import describe_parameters, render_grasp_figure
 
-        def write(tmp: str) -> None:
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.figure import Figure
+        r = (doc.get("parameters") or {}).get("patch_radius") or 0
+        row = "ICR$^P$ patch contact" if r else "ICR$^0$ point contact"
+        fig = render_grasp_figure(V, F, [(row, regions)], centers, title=describe_parameters(doc))
+        atomic_write(png, lambda tmp: fig.savefig(tmp, format="png"))
+    for out in (ply, glb):
+        if out:
+            from .render import export_colored_mesh
 
-            fig = Figure(figsize=(7, 7), dpi=120)
-            FigureCanvasAgg(fig)
-            ax = fig.add_subplot(1, 1, 1, projection="3d")
-            p = doc.get("parameters", {})
-            render_regions(V, F, regions, centers, ax=ax,
-                           title=f"{spec}: {p.get('inclusion', '')}, r = {p.get('patch_radius', 0):g}")  # fmt: skip
-            fig.savefig(tmp, format="png")
-
-        atomic_write(png, write)
-    if ply:
-        from .render import export_colored_mesh
-
-        export_colored_mesh(V, F, regions, ply)
+            export_colored_mesh(V, F, regions, out)
