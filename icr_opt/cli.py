@@ -79,8 +79,8 @@ def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
     p.add_argument("--origin", default=None, help="wrench origin: centroid, zero or x,y,z")
     p.add_argument(
         "--normals", choices=["faces", "file"], default=None,
-        help="inward normals: faces = from the faces (trimesh's area-weighted vertex normals), "
-        "file = the file's own vertex normals (default: the profile's)",
+        help="inward normals: faces = minus trimesh's area-weighted vertex normals, file = the "
+        "file's vertex normals, taken as pointing inward (default: the profile's)",
     )  # fmt: skip
     p.add_argument(
         "--patch-metric", choices=["edge", "euclidean"], default=None,
@@ -126,8 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
         "quality", help="force closure, epsilon (hull and LP), Chebyshev ball, cross-check",
         formatter_class=raw,
         epilog="example:\n  icr-opt quality builtin:cup --patch-radius 6\n"
-        "  icr-opt quality sphere.obj --centers 227,274,972,1119 --conventions icrcpp "
-        "--mu 0.8 --cone-edges 6",
+        "  icr-opt quality tests/data/icrcpp/sphere.obj --centers 227,274,972,1119 "
+        "--conventions icrcpp --mu 0.8 --cone-edges 6",
     )  # fmt: skip
     _add_mesh_args(q)
 
@@ -135,8 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
         "regions", help="grow the independent contact regions (Algorithm 1)",
         formatter_class=raw,
         epilog="example:\n  icr-opt regions builtin:cup --patch-radius 6 --alpha 0.56 "
-        "--json cup.json\n  icr-opt regions beer_can.obj --centers 2842,3254,4411,5702 "
-        "--conventions icrcpp --mu 0.8 --cone-edges 6 --tws-radius 0.024974 --inclusion exact",
+        "--json cup.json\n  icr-opt regions tests/data/icrcpp/beer_can.obj "
+        "--centers 2842,3254,4411,5702 --conventions icrcpp --mu 0.8 --cone-edges 6 --tws-radius 0.024974 --inclusion exact",
     )  # fmt: skip
     _add_mesh_args(r)
     g = r.add_mutually_exclusive_group()

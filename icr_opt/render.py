@@ -440,7 +440,7 @@ def render_grasp_figure(
     labels: Sequence[str] | None = None,
     title: str | None = None,
     views: Sequence[tuple[float, float]] | None = None,
-    max_views: int = 2,
+    max_views: int = 3,
     panel_px: int = 520,
     dpi: int = 120,
 ) -> Any:
@@ -448,7 +448,8 @@ def render_grasp_figure(
 
     Each row is one set of regions (e.g. ``ICR^0`` and ``ICR^P``): first the overview panels,
     the whole object in frame from the views of :func:`icr_opt._views.choose_views` (one when
-    one camera sees every centre, else two, chosen by the centres' visibility), every region in
+    one camera sees every centre, else two, or three where two cannot; chosen by the centres'
+    visibility), every region in
     its finger's colour (the smaller on top where they overlap) and the centres numbered; then a
     small panel per finger, with only that finger's region and centre, from the view that looks
     most squarely at it (a close-up of the grasp on a long object). The legend is a strip below
@@ -518,7 +519,9 @@ def render_grasp_figure(
             fv = finger_view(vis, f, reg) if f < len(c) else views[0]
             render_regions(V, F, regs, c, ax=ax, view=fv, legend=False, bounds=close, only=f)
             name = labels[f] if labels is not None and f < len(labels) else f"finger {f + 1}"
-            ax.set_title(f"{name}: {len(reg)} vertices", fontsize=9, y=0.97)
+            hidden = f < len(c) and not vis.seen[f].any()  # e.g. inside a cavity
+            ax.set_title(f"{name}: {len(reg)} vertices" + (" (centre hidden)" if hidden else ""),
+                         fontsize=9, y=0.97)  # fmt: skip
     handles: list[Any] = [
         Patch(facecolor=finger_color(f), edgecolor="black",
               label=labels[f] if labels is not None and f < len(labels) else f"finger {f + 1}")
