@@ -2,10 +2,11 @@
 
 Every fenced block tagged ``bash``, ``sh``, ``shell`` or ``python`` in ``README.md`` is one test
 case: a shell block runs in ``bash -e`` (``set -o pipefail`` too), a Python block as a script
-(``python snippet.py``), each in a fresh temporary folder that holds links to the repository's
-top-level files and folders, so that ``tests/data/icrcpp/sphere.obj`` and the like resolve as
-they do in a checkout while whatever a snippet writes stays in the temporary folder. The virtual
-environment's ``bin`` (``icr-opt``, ``python``) comes first on ``PATH``.
+(``python snippet.py``), each in a fresh temporary folder that holds a copy of the repository's
+tracked files (the package aside: snippets import the installed one), so that
+``tests/data/icrcpp/sphere.obj`` and the like resolve as they do in a checkout, while whatever a
+snippet writes stays in the temporary folder. The virtual environment's ``bin`` (``icr-opt``,
+``python``) comes first on ``PATH``.
 
 A block that must not run here (the set-up command, the whole test suite) carries the marker
 line ``<!-- readme-test: skip -->`` right above its opening fence, optionally with a reason
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -30,6 +32,8 @@ README = ROOT / "README.md"
 #: The marker line that keeps the next fenced block from running.
 SKIP_MARKER = re.compile(r"^\s*<!--\s*readme-test:\s*skip\b.*-->\s*$")
 RUN_LANGUAGES = {"bash": "shell", "sh": "shell", "shell": "shell", "python": "python"}
+#: Top-level folders not copied into a snippet's folder (the installed package).
+PACKAGES = {"icr_opt"}
 #: Seconds a block may take before it counts as failed.
 BLOCK_TIMEOUT_S = 600
 
@@ -76,11 +80,25 @@ def runnable_blocks() -> list[Block]:
 
 
 def _checkout_copy(tmp: Path) -> None:
-    """Links to the repository's top-level entries (not its virtual environment or VCS data)."""
-    for entry in ROOT.iterdir():
-        if entry.name.startswith(".") or entry.name in {"build", "dist", "icr-demo"}:
+    """A copy of the repository's tracked files (``git ls-files``; without git, its top-level
+    entries but the hidden ones), less the package itself: a snippet must import the installed
+    ``icr_opt`` (whose compiled kernels are cached), not a copy beside it."""
+    try:
+        listed = subprocess.run(
+            ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True, timeout=60
+        ).stdout.decode()
+        files = [f for f in listed.split("\0") if f]
+    except (OSError, subprocess.SubprocessError):
+        files = [
+            str(p.relative_to(ROOT))
+            for p in ROOT.rglob("*")
+            if p.is_file() and not any(part.startswith(".") for part in p.relative_to(ROOT).parts)
+        ]
+    for name in files:
+        if name.split("/", 1)[0] in PACKAGES or not (ROOT / name).is_file():
             continue
-        (tmp / entry.name).symlink_to(entry, target_is_directory=entry.is_dir())
+        (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(ROOT / name, tmp / name)
 
 
 def _env() -> dict[str, str]:
