@@ -105,11 +105,22 @@ def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
         help="patch radius r in the mesh's units after --scale (0 = point contact)",
     )  # fmt: skip
     p.add_argument("--conventions", choices=["paper", "icrcpp"], default="paper",
-                   help="convention profile (see CONVENTIONS.md)")  # fmt: skip
+                   help="convention profile (see docs/conventions.md)")  # fmt: skip
     p.add_argument("--origin", default=None, help="wrench origin: centroid, zero or x,y,z")
-    p.add_argument("--normals", choices=["faces", "file"], default=None)
-    p.add_argument("--patch-metric", choices=["edge", "euclidean"], default=None)
-    p.add_argument("--center-wrench", choices=["yes", "no"], default=None)
+    p.add_argument(
+        "--normals", choices=["faces", "file"], default=None,
+        help="inward normals: faces = minus trimesh's area-weighted vertex normals, file = the "
+        "file's vertex normals, taken as pointing inward (default: the profile's)",
+    )  # fmt: skip
+    p.add_argument(
+        "--patch-metric", choices=["edge", "euclidean"], default=None,
+        help="patch distance: edge = shortest edge path (eq. 7), euclidean = connected ball "
+        "(default: the profile's)",
+    )  # fmt: skip
+    p.add_argument(
+        "--center-wrench", choices=["yes", "no"], default=None,
+        help="add each contact's pure normal force to its wrenches (default: the profile's)",
+    )  # fmt: skip
     p.add_argument(
         "--shared-zones", choices=["nearest", "icrcpp", "every"], default=None,
         help="who fills a zone whose point lies in several patches: the finger with the nearest "
@@ -151,8 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
         "quality", help="force closure, epsilon (hull and LP), Chebyshev ball, cross-check",
         formatter_class=raw,
         epilog="example:\n  icr-opt quality builtin:cup --patch-radius 6\n"
-        "  icr-opt quality sphere.obj --centers 227,274,972,1119 --conventions icrcpp "
-        "--mu 0.8 --cone-edges 6",
+        "  icr-opt quality tests/data/icrcpp/sphere.obj --centers 227,274,972,1119 "
+        "--conventions icrcpp --mu 0.8 --cone-edges 6",
     )  # fmt: skip
     _add_mesh_args(q)
 
@@ -160,8 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
         "regions", help="grow the independent contact regions (Algorithm 1)",
         formatter_class=raw,
         epilog="example:\n  icr-opt regions builtin:cup --patch-radius 6 --alpha 0.56 "
-        "--json cup.json\n  icr-opt regions beer_can.obj --centers 2842,3254,4411,5702 "
-        "--conventions icrcpp --mu 0.8 --cone-edges 6 --tws-radius 0.024974 --inclusion exact",
+        "--json cup.json\n  icr-opt regions tests/data/icrcpp/beer_can.obj "
+        "--centers 2842,3254,4411,5702 --conventions icrcpp --mu 0.8 --cone-edges 6 --tws-radius 0.024974 --inclusion exact",
     )  # fmt: skip
     _add_mesh_args(r)
     g = r.add_mutually_exclusive_group()
@@ -199,18 +210,30 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     d.add_argument("--out", default="icr-demo", type=_output_folder,
                    help="output folder (default ./icr-demo)")  # fmt: skip
-    d.add_argument("--quiet", "-q", action="store_true")
+    d.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
     d.add_argument("--no-pictures", action="store_true", help="skip PNG/PLY output")
 
     v = sub.add_parser(
-        "render", help="redraw a saved regions JSON as PNG and/or coloured PLY",
+        "render", help="redraw a saved regions JSON as PNG, coloured PLY and/or GLB",
         formatter_class=raw,
-        epilog="example:\n  icr-opt render icr-demo/cup-patch.json --png cup.png --ply cup.ply",
+        epilog="example:\n  icr-opt render icr-demo/cup-patch.json --png cup.png --ply cup.ply "
+        "--glb cup.glb",
     )  # fmt: skip
-    v.add_argument("regions_json", metavar="REGIONS.json")
-    v.add_argument("--png", default=None, metavar="OUT", type=_output("--png"))
-    v.add_argument("--ply", default=None, metavar="OUT", type=_output("--ply"),
-                   help="coloured mesh; the format follows the extension (.ply, .obj, .off, .glb, ...)")  # fmt: skip
+    v.add_argument("regions_json", metavar="REGIONS.json",
+                   help="a regions JSON written by icr-opt regions --json or icr-opt demo")  # fmt: skip
+    v.add_argument(
+        "--png", default=None, metavar="PATH", type=_output("--png"),
+        help="picture: views that see every centre, numbered centres, one small panel a finger",
+    )  # fmt: skip
+    v.add_argument(
+        "--ply", default=None, metavar="PATH", type=_output("--ply"),
+        help="mesh with per-vertex finger colours and a per-vertex finger bitmask 'fingers' "
+        "(the format follows the extension: .ply, .obj, .off, .glb, ...)",
+    )  # fmt: skip
+    v.add_argument(
+        "--glb", default=None, metavar="PATH", type=_output("--glb"),
+        help="glTF binary with per-vertex finger colours (any glTF viewer) and bitmask '_fingers'",
+    )  # fmt: skip
     return root
 
 
@@ -530,13 +553,13 @@ class _Abandoned(KeyboardInterrupt):
 def cmd_render(a: argparse.Namespace) -> int:
     from .demo import render_saved
 
-    if a.png is None and a.ply is None:
-        raise InputError("render: give --png OUT and/or --ply OUT")
+    if a.png is None and a.ply is None and a.glb is None:
+        raise InputError("render: give --png OUT, --ply OUT and/or --glb OUT")
     if a.ply is not None:
         from .render import mesh_format
 
         mesh_format(a.ply, "--ply")  # an unsupported extension, before the work
-    render_saved(a.regions_json, a.png, a.ply)
+    render_saved(a.regions_json, a.png, a.ply, a.glb)
     return 0
 
 

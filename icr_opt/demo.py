@@ -165,7 +165,7 @@ def read_regions_json(path: str) -> dict[str, Any]:
 MAX_REGIONS_JSON_BYTES = 1 << 30
 
 
-def render_saved(path: str, png: str | None, ply: str | None) -> None:
+def render_saved(path: str, png: str | None, ply: str | None, glb: str | None = None) -> None:
     """Redraw a saved regions JSON (``icr-opt render``), all or nothing.
 
     The document is checked field by field, every output path and the mesh format before the
@@ -178,7 +178,7 @@ def render_saved(path: str, png: str | None, ply: str | None) -> None:
     from .exceptions import InputError
 
     seen: dict[str, str] = {}
-    for what, out in (("--png", png), ("--ply", ply)):
+    for what, out in (("--png", png), ("--ply", ply), ("--glb", glb)):
         if out is not None:
             real = check_output(out, what).real
             if real in seen:
@@ -201,21 +201,16 @@ def render_saved(path: str, png: str | None, ply: str | None) -> None:
     with transaction():
         if png:
             from .io import atomic_write
-            from .render import render_regions
+            from .render import describe_parameters, render_grasp_figure
 
-            def write(tmp: str) -> None:
-                from matplotlib.backends.backend_agg import FigureCanvasAgg
-                from matplotlib.figure import Figure
+            r = p.get("patch_radius") or 0
+            row = "ICR$^P$ patch contact" if r else "ICR$^0$ point contact"
+            fig = render_grasp_figure(
+                V, F, [(row, regions)], centers, title=describe_parameters(doc)
+            )
+            atomic_write(png, lambda tmp: fig.savefig(tmp, format="png"))
+        for out in (ply, glb):
+            if out:
+                from .render import export_colored_mesh
 
-                fig = Figure(figsize=(7, 7), dpi=120)
-                FigureCanvasAgg(fig)
-                ax = fig.add_subplot(1, 1, 1, projection="3d")
-                title = f"{spec}: {p.get('inclusion', '')}, r = {p.get('patch_radius', 0):g}"
-                render_regions(V, F, regions, centers, ax=ax, title=title)
-                fig.savefig(tmp, format="png")
-
-            atomic_write(png, write)
-        if ply:
-            from .render import export_colored_mesh
-
-            export_colored_mesh(V, F, regions, ply)
+                export_colored_mesh(V, F, regions, out)
