@@ -147,3 +147,28 @@ def test_quality_lps_raise_a_solver_error_naming_the_backend(monkeypatch, kind):
         force_closure_lp(Wg, "highs")
     with pytest.raises(SolverError, match="highs"):
         ray_distances_lp(Wg, np.eye(6)[:1], "highs")
+
+
+@pytest.mark.parametrize("kind", ["bad_x", "nan_x", "infeasible"])
+def test_coulomb_socp_lies_never_grow_a_region(monkeypatch, kind):
+    """The SOCP answers get the same check, on the cone and their own constraints."""
+    v = _vector("exact")
+
+    def run():
+        return compute_regions(
+            reference_surface("RedCup_5k"), v["centers"], mu=v["mu"],
+            cone_edges=v["cone_edges"], tws_radius=v["tws_radius"], inclusion="coulomb",
+            solver="clarabel", parallel=False,
+        )  # fmt: skip
+
+    honest = run()
+    assert _total(honest, "rejected") == 0
+    mod = importlib.import_module("icr_opt.backends.clarabel_")
+    real = mod.solve_socp
+    monkeypatch.setattr(mod, "solve_socp", lambda *a, **k: _lie(kind, real(*a, **k)))
+    res = run()
+    for got, want in zip(res.regions, honest.regions, strict=True):
+        assert set(got.tolist()) <= set(want.tolist())
+    socps = honest.to_json()["inclusion_stats"]
+    if sum(s["by_status"].get("optimal", 0) for s in socps) and kind != "infeasible":
+        assert _total(res, "rejected") > 0
