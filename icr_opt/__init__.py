@@ -15,6 +15,7 @@ Example
 >>> res = icr_opt.compute_regions(surf, [11, 113, 531], mu=1.0, alpha=0.56,
 ...                               patch_radius=6.0)                 # doctest: +SKIP
 >>> res.sizes, res.verify_family(100).held                          # doctest: +SKIP
+>>> g = icr_opt.prototype(surf, fingers=4)      # a prototype with a large d_I  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ _LAZY = {
     "verify_family": "family",
     "grasp_quality": "api",
     "load_object": "datasets",
+    "prototype": "synthesis",
+    "PrototypeGrasp": "synthesis",
     "compute_many": "batch",
 }
 

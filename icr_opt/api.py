@@ -25,18 +25,20 @@ def grasp_quality(
     scale: float = 1.0,
     crosscheck: bool = True,
     max_facets: int | None = None,
+    soft_mu: float | None = None,
 ) -> dict[str, Any]:
     """Quality of a (patch) grasp: the ``prototype``, ``gws``, ``conventions`` and ``parameters``
     keys of the contract's JSON, plus the LP cross-check report.
 
     A grasp that is not force closure is an answer (``force_closure: false``, radius 0).
+    ``soft_mu`` adds the soft-finger torsional wrenches (:class:`icr_opt.contact.ContactModel`).
     """
     from .backends import DEFAULT_LP
     from .quality import crosscheck_hull, force_closure_lp, inscribed_ball
 
     g = grasp_spaces(
         surface, centers, mu=mu, cone_edges=cone_edges, patch_radius=patch_radius,
-        max_facets=max_facets,
+        max_facets=max_facets, soft_mu=soft_mu,
     )  # fmt: skip
     I, pt, G, gws_I, gws = g.centers, g.patches, g.grasp, g.gws_I, g.gws
     conv = surface.conventions
@@ -56,6 +58,7 @@ def grasp_quality(
             "patch_radius": float(patch_radius),
             "solver": solver,
             "scale": float(scale),
+            "soft_mu": None if soft_mu is None else float(soft_mu),
         },  # fmt: skip
         "centers": [int(x) for x in I],
         "patch_sizes": [len(pt[f]) for f in range(len(I))],

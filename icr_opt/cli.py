@@ -24,6 +24,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
+from . import _cli_object
 from .exceptions import ICRError, InputError
 
 __all__ = ["main", "build_parser"]
@@ -68,6 +69,7 @@ def _add_mesh_args(p: argparse.ArgumentParser, centers: bool = True) -> None:
             help="prototype centre points, vertex indices I,J,K (default for builtin: objects: "
             "their demonstrated grasp)",
         )  # fmt: skip
+        _cli_object.add_center_args(p)
     p.add_argument("--mu", type=float, default=1.0, help="friction coefficient (default 1.0)")
     p.add_argument("--cone-edges", type=int, default=8, help="friction cone edges L (default 8)")
     p.add_argument(
@@ -147,6 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="send every Proposition 1 LP to the solver (by default a compiled simplex settles "
         "those it can prove either way)",
     )  # fmt: skip
+    _cli_object.add_task_args(r)
+    _cli_object.add_commands(sub, raw)
 
     sub.add_parser(
         "backends", help="list the solver backends and the problem kinds each solves",
@@ -223,13 +227,11 @@ def _surface(a: argparse.Namespace) -> Any:
 
 
 def _centers_for(a: argparse.Namespace, surf: Any) -> list[int]:
-    if a.centers is not None:
-        return list(a.centers)
-    if a.mesh.startswith("builtin:"):
-        from .objects import prototype_grasp
-
-        return [int(c) for c in prototype_grasp(a.mesh.split(":", 1)[1])]
-    raise InputError("--centers is required (vertex indices of the prototype grasp)")
+    """The prototype (see :func:`icr_opt._cli_object.resolve_centers`), then the checks made
+    before the work (:mod:`icr_opt._safety`)."""
+    centers = _cli_object.resolve_centers(a, surf)
+    _cli_object.preflight(a, surf, centers)
+    return centers
 
 
 def _annotate(doc: dict[str, Any], a: argparse.Namespace, surf: Any) -> None:
@@ -239,6 +241,7 @@ def _annotate(doc: dict[str, Any], a: argparse.Namespace, surf: Any) -> None:
     doc["parameters"]["max_facets"] = a.max_facets
     doc["mesh"] = dict(getattr(surf, "diagnostics", {}))
     doc["warnings"] = list(_WARNINGS.messages)
+    _cli_object.annotate(doc, a)
 
 
 def _emit_json(path: str | None, doc: dict[str, Any]) -> None:
@@ -305,6 +308,7 @@ def cmd_quality(a: argparse.Namespace) -> Finish:
     doc = grasp_quality(
         surf, centers, mu=a.mu, cone_edges=a.cone_edges, patch_radius=a.patch_radius,
         solver=a.solver, object_name=a.mesh, scale=a.scale, max_facets=a.max_facets,
+        soft_mu=a.soft_mu,
     )  # fmt: skip
     _annotate(doc, a, surf)
     return lambda: _print_quality(a, surf, centers, doc)
@@ -337,8 +341,11 @@ def cmd_regions(a: argparse.Namespace) -> Finish:
     if a.verify < 0:
         raise InputError(f"--verify must be >= 0, got {a.verify}")
     surf = _surface(a)
+    task = _cli_object.build_task(a, surf)
     centers = _centers_for(a, surf)
     alpha = a.alpha if (a.alpha is not None or a.tws_radius is not None) else 0.5
+    if task is not None:
+        alpha = None
     _say(
         a.quiet, f"building the prototype: patches, GWS hull, search zones ({len(centers)} fingers)"
     )
@@ -350,6 +357,7 @@ def cmd_regions(a: argparse.Namespace) -> Finish:
             inclusion=a.inclusion, solver=a.solver, parallel=not a.no_parallel,
             progress=progress, object_name=a.mesh, max_facets=a.max_facets,
             fallback_solver=a.fallback_solver, certify=not a.no_certify,
+            task=task, soft_mu=a.soft_mu,
         )  # fmt: skip
     finally:
         progress.close()
@@ -366,8 +374,10 @@ def cmd_regions(a: argparse.Namespace) -> Finish:
 def _print_regions(a: argparse.Namespace, res: Any, doc: dict) -> int:
     out = sys.stderr if a.json == "-" else sys.stdout
     p = res.prototype
-    print(f"{a.mesh}: d_I {p.gws_I.inscribed_radius:.6g}, TWS radius "
-          f"{doc['parameters']['tws_radius']:.6g}, GWS {p.gws.n_facets} facets / "
+    tws = doc["parameters"]["tws_radius"]
+    tws_text = f"TWS radius {tws:.6g}" if tws is not None else f"TWS {doc['task']['kind']}"
+    print(f"{a.mesh}: d_I {p.gws_I.inscribed_radius:.6g}, {tws_text} (margin "
+          f"{doc['task']['margin']:.3g}), GWS {p.gws.n_facets} facets / "
           f"{len(p.gws.vertices)} vertices, inclusion {a.inclusion}", file=out)  # fmt: skip
     print(f"{'finger':>6} {'centre':>8} {'patch':>6} {'zones':>6} {'region':>7}", file=out)
     for f, c in enumerate(res.centers):
@@ -434,7 +444,7 @@ class _Warnings:
 _WARNINGS = _Warnings()
 
 #: Commands that may run long: computed in a worker thread so that Ctrl-C is answered at once.
-LONG = {"quality", "regions", "demo"}
+LONG = {"quality", "regions", "demo", "prototype"}
 
 
 def _run(a: argparse.Namespace) -> int:
@@ -499,6 +509,8 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], Any]] = {
     "objects": cmd_objects,
     "demo": cmd_demo,
     "render": cmd_render,
+    "prototype": _cli_object.cmd_prototype,
+    "inspect": _cli_object.cmd_inspect,
 }
 
 

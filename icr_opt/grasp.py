@@ -146,6 +146,10 @@ def grasp_spaces(
     WI = wrench_matrix(W, I)
     same = r == 0 or len(grasp) == len(I)  # every patch is its centre alone: the same hull
     pending = None
+    if same:  # GWS_I is the only hull: guard it too (many cone edges make it large)
+        from .guard import check_hull_size
+
+        check_hull_size(len(WI[0]), max_facets, what="the centre points' wrench space")
     if not same:  # say what the hull costs, refuse one over max_facets (guard.py)
         from .guard import check_hull_size
 

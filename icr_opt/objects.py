@@ -396,17 +396,16 @@ def synthesize_grasp(
 
     Notes
     -----
-    Steepest ascent: at every step all moves of one finger to an edge-neighbour of its current
+    Steepest ascent (:func:`icr_opt.synthesis.steepest_ascent`): at every step all moves of one finger to an edge-neighbour of its current
     vertex (inside its window) are scored by the signed inscribed radius (``d_I`` when force
     closure, minus the origin's distance outside the hull when not, so a start that is not force
     closure is pulled towards one); the best strictly improving move is made (ties: lowest finger,
     then lowest vertex index). It stops when no move improves the score.
     """
-    from scipy.spatial import ConvexHull, QhullError
-
     from .contact import ContactModel, primitive_wrenches, wrench_matrix
-    from .hull import QHULL_OPTIONS, compute_wrench_space
+    from .hull import compute_wrench_space
     from .surface import Surface
+    from .synthesis import _Scorer, steepest_ascent
 
     S = Surface.from_mesh(mesh, "paper")
     W = primitive_wrenches(S.points, S.normals, S.lam, ContactModel(mu, L))
@@ -417,36 +416,7 @@ def synthesize_grasp(
     start = np.argmin(d2, axis=1).astype(np.int64)
     dist = csgraph.dijkstra(graph, directed=False, indices=start, limit=window)
     allowed = np.isfinite(dist) & S.valid[None, :]
-
-    cache: dict[tuple[int, ...], float] = {}
-
-    def score(c: np.ndarray) -> float:
-        """Signed inscribed radius: ``d_I`` if force closure, minus the distance out if not."""
-        key = tuple(int(x) for x in c)
-        if key not in cache:
-            try:
-                hull = ConvexHull(wrench_matrix(W, c)[0], qhull_options=QHULL_OPTIONS)
-                cache[key] = float(-hull.equations[:, -1].max())  # unit normals: b = -offset
-            except QhullError:  # flat wrench set
-                cache[key] = -np.inf
-        return cache[key]
-
-    cur = start.copy()
-    best = score(cur)
-    for _ in range(max_iter):
-        move: tuple[float, int, int] | None = None
-        for f in range(len(cur)):
-            nb = graph.indices[graph.indptr[cur[f]] : graph.indptr[cur[f] + 1]]
-            for v in np.sort(nb[allowed[f, nb]]):
-                trial = cur.copy()
-                trial[f] = v
-                q = score(trial)
-                if q > best and (move is None or q > move[0]):
-                    move = (q, f, int(v))
-        if move is None:
-            break
-        best, f, v = move
-        cur[f] = v
+    cur, _ = steepest_ascent(_Scorer(W, small=False), graph, start, allowed, max_iter)
     return cur, compute_wrench_space(*wrench_matrix(W, cur)).inscribed_radius
 
 
