@@ -10,7 +10,8 @@ The regions of Algorithm 1 grow around a prototype grasp, and the larger the ins
   (:func:`icr_opt.objects.synthesize_grasp`, which calls :func:`steepest_ascent` here too);
 - **no hints**: a global search. Many random starts (vertices drawn by surface area) are scored,
   the best few climb a coarse-to-fine ascent whose moves jump anywhere within a Euclidean step
-  that halves until it reaches the edge length, and the best end point is reported.
+  that halves until it reaches the edge length; the two best end points (by the contact model)
+  are polished and the better is reported.
 
 The climb is scored by a *proxy*: the signed inscribed radius of the grasp with 3-edge cones
 (12 wrenches for 4 fingers, hulled by the compiled Quickhull of :mod:`icr_opt._smallhull` in a
@@ -316,8 +317,8 @@ def prototype(
     center_wrench: bool | None = None,
     window: float | None = None,
     samples: int = 400,
-    starts: int = 3,
-    polish: int = 4,
+    starts: int = 4,
+    polish: int = 6,
     max_pool: int = 20_000,
 ) -> PrototypeGrasp:
     """A force-closure prototype grasp with a large ``d_I``, for any mesh.
@@ -343,7 +344,9 @@ def prototype(
     samples, starts : int
         Global search: random grasps scored, and how many of the best climb.
     polish : int
-        At most this many final edge-neighbour moves scored with the contact model itself.
+        Global search: the two best climbs' ends (by the contact model) each make at most this
+        many final edge-neighbour moves scored with the contact model itself; with ``near``,
+        the one grasp does.
     max_pool : int
         Global search: at most this many vertices (drawn by area) are candidates.
 
@@ -427,10 +430,15 @@ def prototype(
             end, q = steepest_ascent(proxy, surface.graph, end, None, max_iter=10_000)
             ends.append((q, end))
         ends.sort(key=lambda e: -e[0])
-        # the contact model itself picks among the climbs' ends, then polishes the best
-        scored = [(exact(e), i) for i, (_, e) in enumerate(ends)]
-        best_i = max(scored, key=lambda t: (t[0], -t[1]))[1]
-        cur, _ = steepest_ascent(exact, surface.graph, ends[best_i][1], None, max_iter=polish)
+        # the contact model itself ranks the climbs' ends and polishes the best two
+        scored = sorted(
+            ((exact(e), i) for i, (_, e) in enumerate(ends)), key=lambda t: (-t[0], t[1])
+        )
+        polished = [
+            steepest_ascent(exact, surface.graph, ends[i][1], None, max_iter=polish)
+            for _, i in scored[:2]
+        ]
+        cur = max(polished, key=lambda t: t[1])[0]
         method, window_used = "global", None
     ws = compute_wrench_space(exact.W[cur].reshape(-1, 6))
     return PrototypeGrasp(
