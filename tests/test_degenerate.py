@@ -296,7 +296,7 @@ def test_patch_radius_larger_than_the_object_gives_an_answer(
     mesh = write_obj(tmp_path / "ico.obj", m.vertices, m.faces)
     out = tmp_path / "r.json"
     rc, err, _ = run_cli(capsys, "regions", str(mesh), "--centers", ",".join(map(str, c)),
-                         "--patch-radius", "100", "--cone-edges", "4", "--json", str(out))  # fmt: skip
+                         "--patch-radius", "100", "--cone-edges", "4", "--force", "--json", str(out))  # fmt: skip
     assert rc == 0, err
     assert any("covers the whole object" in ln for ln in err), err
     assert json.loads(out.read_text())["regions"] == [r.tolist() for r in res.regions]
@@ -351,7 +351,7 @@ def test_max_facets_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFi
     for command in ("quality", "regions"):
         out = tmp_path / f"{command}.json"
         rc, err, _ = run_cli(capsys, command, str(mesh), "--centers", c, "--patch-radius", "100",
-                             "--max-facets", "100000", "--json", str(out), "--quiet")  # fmt: skip
+                             "--force", "--max-facets", "100000", "--json", str(out), "--quiet")  # fmt: skip
         assert rc == 2 and len(err) == 1, err
         assert "5136 wrenches" in err[0] and "max_facets = 100000" in err[0], err
         assert not out.exists()
@@ -404,7 +404,7 @@ def test_ctrl_c_during_a_huge_hull(command: str, tmp_path: Path) -> None:
     out.parent.mkdir()
     last_line = "5136 wrenches: the hull will have about"  # said just before the hull starts
     rc, rest, took = _interrupt(
-        [command, str(mesh), "--centers", c, "--patch-radius", "100", "--json", str(out)],
+        [command, str(mesh), "--centers", c, "--patch-radius", "100", "--force", "--json", str(out)],
         last_line, tmp_path,
     )  # fmt: skip
     assert rc == 130, rest
