@@ -198,6 +198,10 @@ def resolve_centers(a: argparse.Namespace, surf: Any) -> list[int]:
         raise InputError("--fingers goes with --prototype auto")
     if getattr(a, "window", None) is not None and getattr(a, "near", None) is None:
         raise InputError("--window goes with --near")
+    from ._safety import check_radius
+
+    if a.patch_radius > 0:  # before any search: a radius for another unit stops here
+        check_radius(surf, a.patch_radius, "--patch-radius", force=bool(getattr(a, "force", False)))
     if not given:
         if a.mesh.startswith("builtin:"):
             from .objects import prototype_grasp
@@ -231,8 +235,10 @@ def resolve_centers(a: argparse.Namespace, surf: Any) -> list[int]:
             "snap_distances": dist.tolist(),
         }  # fmt: skip
         return [int(i) for i in idx]
-    kw: dict[str, Any] = {"mu": a.mu, "cone_edges": a.cone_edges,
-                          "soft_mu": getattr(a, "soft_mu", None)}  # fmt: skip
+    kw: dict[str, Any] = {
+        "mu": a.mu, "cone_edges": a.cone_edges, "soft_mu": getattr(a, "soft_mu", None),
+        "center_wrench": None if a.center_wrench is None else a.center_wrench == "yes",
+    }  # fmt: skip
     if given == ["near"]:
         P = parse_points(a.near, "--near")
         if a.window is not None:
@@ -268,15 +274,13 @@ def _report(a: argparse.Namespace, g: Any, out: Any, quiet: bool = False) -> Non
 
 
 def preflight(a: argparse.Namespace, surf: Any, centers: list[int]) -> None:
-    """Scale hint, radius and memory refusals, coarse-mesh warning (see :mod:`icr_opt._safety`)."""
-    from ._safety import check_hull_memory, check_patch_edges, check_radius
+    """Memory refusal and coarse-mesh warning (see :mod:`icr_opt._safety`); the radius checks
+    come first, in :func:`resolve_centers`."""
+    from ._safety import check_hull_memory, check_patch_edges
     from .contact import ContactModel
 
     force = bool(getattr(a, "force", False))
     soft = getattr(a, "soft_mu", None)
-    if soft is not None:
-        _nonneg("--soft-mu", soft)
-    check_radius(surf, a.patch_radius, "--patch-radius", force=force)
     conv = surf.conventions
     cw = conv.center_wrench if a.center_wrench is None else a.center_wrench == "yes"
     model = ContactModel(a.mu, a.cone_edges, cw, soft)

@@ -103,7 +103,11 @@ def check_radius(
     if radius > diag and not force:
         raise InputError(
             f"{what} {radius:g} is larger than the object (bounding-box diagonal {diag:.3g}): "
-            + (f"{hint}, or " if metres else "give a smaller radius, or ")
+            + (
+                "the mesh looks like metres and the radius like millimetres: use --scale 1000, or "
+                if metres
+                else "give a smaller radius, or "
+            )
             + "--force to go on anyway"
         )
     if metres and radius >= MM_LOOKING_RADIUS:
