@@ -127,8 +127,8 @@ def add_commands(sub: Any, raw: type[argparse.HelpFormatter]) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--samples", type=int, default=400, metavar="N",
                    help="global search: random grasps scored (default 400)")  # fmt: skip
-    p.add_argument("--starts", type=int, default=4, metavar="N",
-                   help="global search: how many of the best climb (default 4)")  # fmt: skip
+    p.add_argument("--starts", type=int, default=8, metavar="N",
+                   help="global search: how many of the best climb (default 8)")  # fmt: skip
     p.add_argument("--mu", type=float, default=1.0, help="friction coefficient (default 1.0)")
     p.add_argument("--cone-edges", type=int, default=8, help="friction cone edges L (default 8)")
     p.add_argument("--soft-mu", type=float, default=None, metavar="MU_T",

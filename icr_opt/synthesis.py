@@ -317,7 +317,7 @@ def prototype(
     center_wrench: bool | None = None,
     window: float | None = None,
     samples: int = 400,
-    starts: int = 4,
+    starts: int = 8,
     polish: int = 6,
     max_pool: int = 20_000,
 ) -> PrototypeGrasp:
