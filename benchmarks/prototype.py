@@ -208,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     note = (
         f"Search: the global search of `icr_opt.prototype` (no hints; seeds {'0' if a.quick else '0, 1, 2'}), "
         f"400 proxy-scored random starts, the best 8 climbed, the best 2 ends polished. Its worst seed against the best of "
-        f"{n_random} random force-closure grasps: at least {worst:.2f} x on every object. CPU "
+        f"{n_random} random force-closure grasps: at least {worst:.3f} x on every object. CPU "
         "seconds are the process's (the search is single-threaded), medians over the seeds; wall "
         "seconds were measured on a machine shared with other jobs."
     )
