@@ -23,6 +23,7 @@ CASES = {
     "solvers": ["--backends", "highs,clarabel,daqp"],
     "quality": [],
     "reference": [],
+    "prototype": [],
 }
 
 
