@@ -140,7 +140,7 @@ def check_region_options(
     it shares), checked up front; returns ``solver_opts`` as a dict."""
     from ._validate import real
     from .guard import check_max_facets
-    from .task import BallTask, PolytopeTask
+    from .task import BallTask, GravityTask, PolytopeTask
 
     if alpha is not None and tws_radius is not None:
         raise InputError(
@@ -150,9 +150,9 @@ def check_region_options(
         real("alpha", alpha, minimum=0.0, maximum=1.0, open_minimum=True)
     if tws_radius is not None:
         real("tws_radius", tws_radius, minimum=0.0, open_minimum=True)
-    if task is not None and not isinstance(task, (BallTask, PolytopeTask)):
+    if task is not None and not isinstance(task, (BallTask, PolytopeTask, GravityTask)):
         raise InputError(
-            f"task must be a BallTask or a PolytopeTask (icr_opt.task), not "
+            f"task must be a BallTask, PolytopeTask or GravityTask (icr_opt.task), not "
             f"{type(task).__name__} {task!r}"[:200]
         )
     if not isinstance(inclusion, str):

@@ -278,7 +278,7 @@ def _surface(a: argparse.Namespace) -> Any:
         normals=a.normals,
         patch_metric=a.patch_metric,
         center_wrench=None if a.center_wrench is None else a.center_wrench == "yes",
-        shared_zones=a.shared_zones,
+        shared_zones=getattr(a, "shared_zones", None),
     )
     return load_surface(a.mesh, conv, scale=a.scale, fix_normals=a.fix_normals)
 
