@@ -5,6 +5,8 @@ floats, operation by operation, as the readable statement of its step; ``-fwrapv
 hashes' int64 arithmetic its wrap-around.
 """
 
+import os
+
 import numpy as np
 from Cython.Build import cythonize
 from setuptools import Extension, setup
@@ -34,6 +36,8 @@ extensions = [
 ]
 
 setup(
+    # the modules compile in parallel, one per CPU
+    options={"build_ext": {"parallel": os.cpu_count() or 1}},
     ext_modules=cythonize(
         extensions,
         compiler_directives={
@@ -43,5 +47,6 @@ setup(
             "cdivision": True,
             "initializedcheck": False,
         },
-    )
+        nthreads=os.cpu_count() or 1,
+    ),
 )

@@ -266,8 +266,8 @@ def warm_up() -> float:
     """Run Algorithm 1 on the pencil's point contacts (simple and exact, by both growth paths),
     and the small hull once, untimed.
 
-    The growth kernels are compiled by numba on their first call (and cached on disk), so the
-    first timed run would otherwise include compilation. Returns the seconds spent.
+    The first run of a process loads the compiled kernels, qhull and the LP code and their
+    imports, so the first timed run would otherwise include them. Returns the seconds spent.
     """
     import numpy as np
 

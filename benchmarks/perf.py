@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.quick:
         cases = [v for v in cases if v["patch_radius"] in (0.0, 5.0, 0.005)][:3]
     lp = "daqp" if "daqp" in available("lp") else "highs"
-    log(f"warm-up (numba kernels) {warm_up():.1f} s")
+    log(f"warm-up (kernels and imports) {warm_up():.1f} s")
     surfaces: dict[str, Surface] = {}
     rows: list[dict[str, Any]] = []
     for v in cases:

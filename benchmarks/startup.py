@@ -1,11 +1,22 @@
-"""Benchmark: start-up time of ``import icr_opt`` and ``icr-opt --help`` (issue 6, item 5).
+"""Benchmark: what a user waits for before any work, cold and warm (issues 6 and 22).
 
-Each command runs in a fresh interpreter, several times; the table gives the median and the
-fastest run, next to the bare interpreter (``python -c pass``) for the floor. Targets:
-``import icr_opt`` at most 0.3 s, ``icr-opt --help`` at most 0.5 s.
+Each command runs in a fresh interpreter, several times: ``import icr_opt``, ``icr-opt --help``,
+a point-contact ``icr-opt regions`` run (RedCup_5k, the icrcpp reference grasp) and
+``icr-opt demo``, next to the bare interpreter (``python -c pass``) for the floor.
 
-    python -m benchmarks.startup               # 15 runs each
-    python -m benchmarks.startup --runs 30 --out benchmarks/results
+- *warm*: the installed package, after one run that is not counted (its bytecode written, the
+  files in the OS cache);
+- *cold*: as the first run after install with every cache empty: the package copied to a fresh
+  folder without bytecode and run from there with ``-B`` (none written), ``HOME``'s caches
+  (``XDG_CACHE_HOME``, ``MPLCONFIGDIR``) fresh empty folders for every run. The compiled
+  kernels are built by ``pip install``; nothing is compiled at run time.
+
+Targets (issue 22; medians): ``import icr_opt`` warm at most 0.1 s, ``icr-opt --help`` at most
+0.5 s, the warm point-contact ``regions`` run at most 0.5 s wall, and the cold demo at most 1.3
+times the warm one.
+
+    python -m benchmarks.startup                 # 15 runs each (3 of the demo)
+    python -m benchmarks.startup --runs 5 --demo-runs 1 --out benchmarks/results
 """
 
 from __future__ import annotations
@@ -17,42 +28,64 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-from ._common import machine
+from ._common import machine, reference_data
 
 HERE = Path(__file__).resolve().parent
 
-#: (label, what it runs, target seconds or None)
-CASES: list[tuple[str, str, float | None]] = [
-    ("python -c pass", "pass", None),
-    ("import icr_opt", "import icr_opt", 0.3),
-    ("import icr_opt.cli", "import icr_opt.cli", None),
-    ("icr-opt --help", "__script__ --help", 0.5),
-    ("icr-opt regions --help", "__script__ regions --help", 0.5),
+#: The point-contact reference grasp timed by the ``regions`` case.
+REGIONS_MODEL = "RedCup_5k"
+
+#: (label, kind, what, warm target s): kind "code" runs ``python -c what``, "cli" the CLI with
+#: the arguments ``what`` ({mesh} and {out} filled in).
+CASES: list[tuple[str, str, str, float | None]] = [
+    ("python -c pass", "code", "pass", None),
+    ("import icr_opt", "code", "import icr_opt", 0.1),
+    ("icr-opt --help", "cli", "--help", 0.5),
+    ("icr-opt regions (RedCup_5k, point contacts)", "cli", "regions", 0.5),
+    ("icr-opt demo", "cli", "demo --out {out}/demo --quiet", None),
 ]
 
-
-def _command(what: str) -> list[str]:
-    if what.startswith("__script__"):
-        args = what.split()[1:]
-        script = shutil.which("icr-opt", path=str(Path(sys.executable).parent))
-        if script:
-            return [script, *args]
-        return [sys.executable, "-c", f"import sys; from icr_opt.cli import main; sys.exit(main({args!r}))"]  # fmt: skip
-    return [sys.executable, "-c", what]
+#: The cold demo may take at most this many times the warm one.
+DEMO_RATIO = 1.3
 
 
-def _time(cmd: list[str], runs: int) -> list[float]:
-    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    subprocess.run(cmd, check=True, capture_output=True, env=env)  # warm the file cache
-    out = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True, env=env)
-        out.append(time.perf_counter() - t)
-    return out
+def _regions_args(mesh: Path, vector: dict) -> list[str]:
+    return [
+        "regions", str(mesh), "--conventions", "icrcpp", "--mu", str(vector["mu"]),
+        "--cone-edges", str(vector["cone_edges"]), "--tws-radius", str(vector["tws_radius"]),
+        "--centers", ",".join(str(c) for c in vector["centers"]), "--quiet",
+    ]  # fmt: skip
+
+
+def _command(kind: str, what: str, regions: list[str], out: str, cold: bool) -> list[str]:
+    py = [sys.executable, "-B"] if cold else [sys.executable]
+    if kind == "code":
+        return [*py, "-c", what]
+    args = regions if what == "regions" else what.format(out=out).split()
+    return [*py, "-c", f"import sys; from icr_opt.cli import main; sys.exit(main({args!r}))"]
+
+
+def _cold_package(root: Path) -> Path:
+    """A copy of the installed package without bytecode; returns the folder to put on the path."""
+    import icr_opt
+
+    site = root / "site"
+    src = Path(icr_opt.__file__).resolve().parent
+    shutil.copytree(src, site / "icr_opt", ignore=shutil.ignore_patterns("__pycache__"))
+    return site
+
+
+def _run(cmd: list[str], env: dict[str, str], cwd: Path) -> float:
+    t = time.perf_counter()
+    done = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
+    dt = time.perf_counter() - t
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)!r} failed:\n{done.stderr}")
+    return dt
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,38 +93,69 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--runs", type=int, default=15)
+    ap.add_argument("--demo-runs", type=int, default=3)
     ap.add_argument("--out", default=str(HERE / "results"))
     a = ap.parse_args(argv)
 
+    data = reference_data()
+    vector = next(
+        v for v in json.loads((data / "vectors.json").read_text())["vectors"]
+        if v["model"] == REGIONS_MODEL and v["patch_radius"] == 0 and v["inclusion"] == "simple"
+    )  # fmt: skip
+    regions = _regions_args(data / f"{REGIONS_MODEL}.obj", vector)
     rows = []
-    for label, what, target in CASES:
-        cmd = _command(what)
-        times = _time(cmd, a.runs)
-        med = statistics.median(times)
-        rows.append(
-            {
+    with tempfile.TemporaryDirectory(prefix="icr-startup-") as tmp:
+        root = Path(tmp)
+        site = _cold_package(root)
+        (root / "cwd").mkdir()
+        base = {k: v for k, v in os.environ.items() if k not in ("PYTHONPYCACHEPREFIX",)}
+        for label, kind, what, target in CASES:
+            runs = a.demo_runs if label == "icr-opt demo" else a.runs
+            times: dict[str, list[float]] = {"warm": [], "cold": []}
+            warm_cmd = _command(kind, what, regions, str(root / "warm"), cold=False)
+            _run(warm_cmd, base, root / "cwd")  # bytecode and the OS file cache
+            for i in range(runs):
+                # alternate, so that a busy spell of the machine hits both alike
+                times["warm"].append(_run(warm_cmd, base, root / "cwd"))
+                fresh = root / f"cold-{label.split()[0]}-{i}"
+                (fresh / "cache").mkdir(parents=True)
+                (fresh / "mpl").mkdir()
+                env = {
+                    **base, "PYTHONPATH": str(site), "XDG_CACHE_HOME": str(fresh / "cache"),
+                    "MPLCONFIGDIR": str(fresh / "mpl"),
+                }  # fmt: skip
+                cold_cmd = _command(kind, what, regions, str(fresh), cold=True)
+                times["cold"].append(_run(cold_cmd, env, root / "cwd"))
+            warm, cold = statistics.median(times["warm"]), statistics.median(times["cold"])
+            row = {
                 "case": label,
-                "command": cmd if cmd[0] != sys.executable else ["python", *cmd[1:]],
-                "runs": a.runs,
-                "median_s": med,
-                "min_s": min(times),
-                "max_s": max(times),
-                "target_s": target,
-                "met": None if target is None else med <= target,
+                "runs": runs,
+                "warm_median_s": warm,
+                "warm_min_s": min(times["warm"]),
+                "cold_median_s": cold,
+                "cold_min_s": min(times["cold"]),
+                "cold_over_warm": cold / warm,
+                "target": None,
+                "met": None,
                 "seconds": times,
             }
-        )
-    print(f"| case | median s | min s | target s | met |  ({a.runs} runs each)")
-    print("|---|---:|---:|---:|---|")
+            if target is not None:
+                row["target"] = f"warm <= {target} s"
+                row["met"] = warm <= target
+            if label == "icr-opt demo":
+                row["target"] = f"cold <= {DEMO_RATIO} x warm"
+                row["met"] = cold <= DEMO_RATIO * warm
+            rows.append(row)
+            print(f"{label}: warm {warm:.3f} s, cold {cold:.3f} s", file=sys.stderr)
+    print(f"| case | warm median s | cold median s | cold / warm | target | met |  ({a.runs} runs each, {a.demo_runs} of the demo)")  # fmt: skip
+    print("|---|---:|---:|---:|---|---|")
     for r in rows:
-        tgt = "" if r["target_s"] is None else f"{r['target_s']:.1f}"
         met = "" if r["met"] is None else ("yes" if r["met"] else "NO")
-        print(f"| `{r['case']}` | {r['median_s']:.3f} | {r['min_s']:.3f} | {tgt} | {met} |")
-    doc = {
-        "benchmark": "startup",
-        "rows": rows,
-        "machine": machine(),
-    }
+        print(
+            f"| `{r['case']}` | {r['warm_median_s']:.3f} | {r['cold_median_s']:.3f} | "
+            f"{r['cold_over_warm']:.2f} | {r['target'] or ''} | {met} |"
+        )
+    doc = {"benchmark": "startup", "rows": rows, "machine": machine()}
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "startup.json").write_text(json.dumps(doc, indent=2) + "\n")

@@ -246,7 +246,7 @@ def patch_lists(
     Row ``i`` (``indices[indptr[i] : indptr[i + 1]]``) is ``P(seeds[i], r)``, ascending.
     ``symmetric=True`` promises that ``graph`` equals its transpose (as
     :func:`icr_opt.surface.edge_graph` builds it); the edge metric then runs the compiled
-    Dijkstra (:func:`icr_opt._kernels.edge_patches`, the same sets as scipy's, faster).
+    Dijkstra (:func:`icr_opt._patch_kernels.edge_patches`, the same sets as scipy's, faster).
     """
     seeds = np.asarray(seeds, dtype=np.int64).ravel()
     if not (np.isfinite(r) and r >= 0):
@@ -256,7 +256,7 @@ def patch_lists(
     if r == 0:
         return np.arange(len(seeds) + 1, dtype=np.int64), seeds.copy()
     if metric == "edge" and symmetric:
-        from ._kernels import edge_patches
+        from ._patch_kernels import edge_patches
 
         gptr, gidx, glen = _csr64(graph)
         ptr, idx = edge_patches(gptr, gidx, glen, seeds, float(r * (1.0 + tol.patch_relative)))
@@ -270,14 +270,14 @@ def patch_lists(
         ptr = np.concatenate([[0], np.cumsum([len(x) for x in rows])]).astype(np.int64)
         idx = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, np.int64)
     else:
-        from ._kernels import euclidean_patches
+        from ._patch_kernels import euclidean_patches
 
         gptr, gidx, _ = _csr64(graph) if symmetric else _csr64_fresh(graph)
         ptr, idx = euclidean_patches(
             gptr, gidx, np.ascontiguousarray(vertices, dtype=np.float64), seeds, float(r)
         )
     if valid is not None:  # each seed stays in its own patch
-        from ._kernels import keep_valid
+        from ._patch_kernels import keep_valid
 
         ptr, idx = keep_valid(
             np.ascontiguousarray(ptr, dtype=np.int64), np.ascontiguousarray(idx, dtype=np.int64),

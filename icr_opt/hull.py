@@ -48,7 +48,7 @@ SMALL_HULL_OPTIONS = ("Q0", "Qx")
 #: vertex of a facet must lie this far below it (the reference models' closest come within
 #: 6e-10; qhull's roundoff is about 1e-15).
 SMALL_HULL_EPS = 1e-10
-#: Odd multipliers of the row hash in :func:`icr_opt._kernels.normalize_and_hash`.
+#: Odd multipliers of the row hash in :func:`icr_opt._hull_kernels.normalize_and_hash`.
 _MIX = np.random.default_rng(0x1C4).integers(1, 2**62, size=7, dtype=np.int64) | 1
 
 
@@ -74,14 +74,14 @@ GRAM_RANK_WRENCHES = 1024
 
 def surely_full_rank(W: np.ndarray, rel: float = tol.rank_relative) -> bool:
     """True when :func:`linear_rank` and :func:`affine_rank` of ``W`` are certainly both 6, by
-    the eigenvalues of the two 6 x 6 Gram matrices (:func:`icr_opt._kernels.gram_full_rank`):
+    the eigenvalues of the two 6 x 6 Gram matrices (:func:`icr_opt._hull_kernels.gram_full_rank`):
     ``lambda_min > max(1e-10, (1e3 rel)^2) lambda_max``, so that ``s_min / s_max`` exceeds
     ``rel`` a thousandfold even after the Gram matrices' rounding. False means "ask the SVDs"
     (a flat or ill-conditioned set, or more than :data:`GRAM_RANK_WRENCHES` wrenches); the two
     SVDs cost about 60 us on 28 wrenches, this about 10 us."""
     if not 7 <= len(W) <= GRAM_RANK_WRENCHES:
         return False
-    from ._kernels import gram_full_rank
+    from ._hull_kernels import gram_full_rank
 
     return bool(gram_full_rank(W, max(1e-10, (1e3 * rel) ** 2)))
 
@@ -291,7 +291,7 @@ def compute_wrench_space(
             return flat()
         eq = np.ascontiguousarray(hull.equations, dtype=np.float64)
         simp = np.ascontiguousarray(hull.simplices)  # int32 from scipy, read as it is
-    from ._kernels import coplanar_groups, hull_vertices, merged_incidence, normalize_and_hash
+    from ._hull_kernels import coplanar_groups, hull_vertices, merged_incidence, normalize_and_hash
 
     nf, d = simp.shape
     # unit normals in place; a merge is possible only when two rounded rows hash alike

@@ -89,7 +89,7 @@ def compute_search_zones(
     patches : list of (n_f,) int, or Patches
         ``P(I_f)`` per finger. A point in two patches gives its zones to both fingers.
     """
-    from ._kernels import zone_fingers
+    from ._zone_kernels import zone_fingers
 
     rho = task.support(gws.A)
     pts = gws.point_of[gws.vertices]
