@@ -1,8 +1,9 @@
 """The compiled kernels (Cython), built by ``pip install`` (see ``pyproject.toml``).
 
 Floating point: no contraction into FMA and no fast-math, so every kernel computes the same
-floats, operation by operation, as the readable statement of its step; ``-fwrapv`` gives the
-hashes' int64 arithmetic its wrap-around.
+floats, operation by operation, as the readable statement of its step (``-fno-math-errno`` only
+lets ``sqrt`` be one instruction: errno is never read); ``-fwrapv`` gives the hashes' int64
+arithmetic its wrap-around.
 """
 
 import os
@@ -21,7 +22,7 @@ KERNELS = (
     "_growth_kernels",
 )
 
-FLAGS = ["-O3", "-ffp-contract=off", "-fno-fast-math", "-fwrapv"]
+FLAGS = ["-O3", "-g0", "-ffp-contract=off", "-fno-math-errno", "-fwrapv"]
 
 extensions = [
     Extension(

@@ -9,12 +9,22 @@ results are the same floats.
 import numpy as np
 
 cimport numpy as cnp
-from libc.math cimport rint, sqrt
+from libc.math cimport copysign, fabs, sqrt
 from libc.stdint cimport int32_t, int64_t, uint64_t
 from libc.stdlib cimport free, malloc
 from scipy.linalg.cython_lapack cimport dsyevd
 
 cnp.import_array()
+
+
+cdef inline double rint(double x) noexcept nogil:
+    """``x`` rounded to the nearest integer, ties to even: numpy's ``rint``, without a call into
+    libm (baseline x86-64 has no instruction for it). Below ``2**52`` adding and subtracting
+    ``2**52`` rounds ``|x|`` in the current (nearest-even) mode, and the sign is put back; from
+    there on every double is an integer."""
+    if fabs(x) < 4503599627370496.0:
+        return copysign((fabs(x) + 4503599627370496.0) - 4503599627370496.0, x)
+    return x
 
 
 def normalize_and_hash(double[:, ::1] eq, double merge_tol, const int64_t[::1] mix):
@@ -31,8 +41,6 @@ def normalize_and_hash(double[:, ::1] eq, double merge_tol, const int64_t[::1] m
     cdef Py_ssize_t nf = eq.shape[0], j, k, i, size = 1, slot, mask
     cdef double s, nrm
     cdef int64_t acc
-    cdef int kk[4]
-    kk[0], kk[1], kk[2], kk[3] = 0, 1, 2, 6
     h_a = np.empty(nf, dtype=np.int64)
     A_a = np.empty((nf, 6), dtype=np.float64)
     b_a = np.empty(nf, dtype=np.float64)
@@ -53,10 +61,10 @@ def normalize_and_hash(double[:, ::1] eq, double merge_tol, const int64_t[::1] m
             for k in range(6):
                 A[j, k] = eq[j, k]
             b[j] = -eq[j, 6]
-            acc = 0
-            for i in range(4):
-                k = kk[i]
-                acc += <int64_t>rint(eq[j, k] / merge_tol) * mix[k]
+            acc = <int64_t>rint(eq[j, 0] / merge_tol) * mix[0]
+            acc += <int64_t>rint(eq[j, 1] / merge_tol) * mix[1]
+            acc += <int64_t>rint(eq[j, 2] / merge_tol) * mix[2]
+            acc += <int64_t>rint(eq[j, 6] / merge_tol) * mix[6]
             h[j] = acc
         # duplicates among the hashes, by open addressing (no sort)
         while size < 2 * nf + 2:

@@ -178,18 +178,18 @@ ctypedef struct Work:
     int64_t* N
     double* A
     double* b
-    char* alive
-    char* visible
+    int32_t* alive  # flags as int32, not char: a char store may alias the pointers here
+    int32_t* visible
     int64_t* stack
     int64_t* vis
     int64_t* new
     int64_t* owner
     double* odist
-    char* is_vertex
+    int32_t* is_vertex
     int64_t* mix
     int64_t* tab
     int64_t* th
-    char* paired
+    int32_t* paired
     int64_t* used
     double* An
     double* Dx
@@ -208,7 +208,7 @@ cdef void _ridge_table(Work* w, Py_ssize_t size) noexcept nogil:
     w.tab = <int64_t*>malloc(3 * size * sizeof(int64_t))
     w.th = w.tab + size
     w.used = w.th + size
-    w.paired = <char*>malloc(size)
+    w.paired = <int32_t*>malloc(size * sizeof(int32_t))
     for i in range(size):
         w.tab[i] = -1
         w.paired[i] = 0
@@ -277,7 +277,7 @@ cdef int _hull(const double* X, Py_ssize_t m, double eps_rel, Py_ssize_t cap,
     w.N = <int64_t*>malloc(cap * d * sizeof(int64_t))
     w.A = <double*>malloc(cap * (d + 1) * sizeof(double))
     w.b = w.A + cap * d
-    w.alive = <char*>malloc(2 * cap)
+    w.alive = <int32_t*>malloc(2 * cap * sizeof(int32_t))
     w.visible = w.alive + cap
     for i in range(2 * cap):
         w.alive[i] = 0
@@ -305,7 +305,7 @@ cdef int _hull(const double* X, Py_ssize_t m, double eps_rel, Py_ssize_t cap,
     w.owner = <int64_t*>malloc(2 * m * sizeof(int64_t))
     w.mix = w.owner + m
     w.odist = <double*>malloc(m * sizeof(double))
-    w.is_vertex = <char*>malloc(m)
+    w.is_vertex = <int32_t*>malloc(m * sizeof(int32_t))
     for i in range(m):
         w.owner[i] = -1
         w.odist[i] = 0.0
