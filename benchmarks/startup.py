@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         site = _cold_package(root)
         (root / "cwd").mkdir()
         base = {k: v for k, v in os.environ.items() if k not in ("PYTHONPYCACHEPREFIX",)}
-        for label, kind, what, target in CASES:
+        for n_case, (label, kind, what, target) in enumerate(CASES):
             runs = a.demo_runs if label == "icr-opt demo" else a.runs
             times: dict[str, list[float]] = {"warm": [], "cold": []}
             warm_cmd = _command(kind, what, regions, str(root / "warm"), cold=False)
@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             for i in range(runs):
                 # alternate, so that a busy spell of the machine hits both alike
                 times["warm"].append(_run(warm_cmd, base, root / "cwd"))
-                fresh = root / f"cold-{label.split()[0]}-{i}"
+                fresh = root / f"cold-{n_case}-{i}"
                 (fresh / "cache").mkdir(parents=True)
                 (fresh / "mpl").mkdir()
                 env = {
