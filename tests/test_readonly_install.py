@@ -4,7 +4,9 @@ compiled kernels need no cache, and a run writes nothing but the output it was a
 The installed package (its Python files and its compiled kernels) is copied to a folder that is
 then made read-only; ``icr-opt regions`` runs from it with ``HOME`` unset, the working
 directory and the temp folder empty, and no bytecode written. The regions must be icrcpp's,
-and the only new file anywhere under the test's folder must be the requested JSON.
+and the only new file anywhere under the test's folder must be the requested JSON (that check is
+what proves it for a user who may write anywhere, such as root, whom the permissions do not
+stop: the numba kernels before issue 22 wrote their cache beside the package then).
 """
 
 from __future__ import annotations
