@@ -101,7 +101,7 @@ def compute_search_zones(
 
         fingers = fingers_of_owner(owner, len(patches))
         return SearchZones(gws.A, rho, pts, gws.edge_of[gws.vertices], fingers, gws)
-    from ._kernels import zone_fingers
+    from ._zone_kernels import zone_fingers
 
     if isinstance(patches, Patches):  # already one CSR array pair
         pptr = patches.matrix.indptr.astype(np.int64)
