@@ -53,15 +53,30 @@ __all__ = [
 ]
 
 
+class _Parser(argparse.ArgumentParser):
+    """Without ``--out``, a full run writes to ``benchmarks/results/`` (the committed figures)
+    and a ``--quick`` one to the git-ignored ``benchmarks/results/quick/``."""
+
+    def parse_args(self, *args: Any, **kwargs: Any) -> Any:  # type: ignore[override]
+        ns = super().parse_args(*args, **kwargs)
+        if getattr(ns, "out", "") is None:
+            ns.out = str(RESULTS / "quick" if getattr(ns, "quick", False) else RESULTS)
+        return ns
+
+
 def parser(name: str, doc: str | None) -> argparse.ArgumentParser:
     """The options every benchmark has: ``--quick`` and ``--out``."""
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog=f"python -m benchmarks.{name}",
         description=doc,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument("--quick", action="store_true", help="a small grid that runs in seconds")
-    ap.add_argument("--out", default=str(RESULTS), help="folder for the CSV/JSON/markdown files")
+    ap.add_argument(
+        "--out", default=None,
+        help="folder for the CSV/JSON/markdown files (default benchmarks/results/, or "
+        "benchmarks/results/quick/ with --quick)",
+    )  # fmt: skip
     return ap
 
 

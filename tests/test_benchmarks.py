@@ -85,3 +85,13 @@ def test_solvers_verdicts(tmp_path: Path) -> None:
     ]
     judge(rows)
     assert [r["verdict"] for r in rows] == ["agree", "agree", "wrong", "wrong", "failed"]
+
+
+def test_quick_runs_keep_away_from_the_committed_results() -> None:
+    from benchmarks._common import RESULTS, parser
+
+    ap = parser("perf", None)
+    assert ap.parse_args(["--quick"]).out == str(RESULTS / "quick")
+    assert ap.parse_args([]).out == str(RESULTS)
+    assert ap.parse_args(["--quick", "--out", "x"]).out == "x"
+    assert "results/quick/" in (RESULTS.parent.parent / ".gitignore").read_text()
