@@ -22,7 +22,7 @@ bound on the member's true margin (``full=True`` skips stages 1-2 and gives true
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
@@ -30,9 +30,6 @@ from .contact import compute_patches, wrench_matrix
 from .hull import compute_wrench_space
 from .task import BallTask
 from .tolerances import tol
-
-if TYPE_CHECKING:
-    from .regions import Regions
 
 __all__ = ["FamilyReport", "sample_family", "verify_family"]
 
@@ -98,7 +95,7 @@ def _margin(W: np.ndarray, task: object, solver: str | None) -> float:
 
 
 def verify_family(
-    result: Regions,
+    result: Any,
     n: int = 100,
     *,
     seed: int = 0,
@@ -107,7 +104,9 @@ def verify_family(
     full: bool = False,
     strides: tuple[int, ...] = (16, 8, 4),
 ) -> FamilyReport:
-    """Certify ``n`` sampled family members: each GWS must contain the TWS (quality LP).
+    """Certify ``n`` sampled family members of ``result`` (a :class:`icr_opt.regions.Regions`,
+    which this module does not import: ``regions`` depends on ``family``, not both ways): each
+    GWS must contain the TWS (quality LP).
 
     See the module docstring for the stages; ``full=True`` certifies on the whole GWS only.
     """
