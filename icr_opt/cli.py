@@ -456,8 +456,17 @@ def cmd_backends(a: argparse.Namespace) -> int:
 
     names = available()
     print(f"{'backend':<22} kinds")
+    # the first solver every inclusion LP meets: it settles the LPs it can prove
+    print(f"{'(compiled certificates)':<22} lp: Proposition 1 only, first; --no-certify skips it")
     for n in names:
         print(f"{n:<22} {', '.join(kinds(n))}")
+    print(
+        "\nEvery Proposition 1 LP (exact, and the polygon LP before each coulomb SOCP) goes first "
+        "to the compiled\ncertificate simplex, which settles it when it finds a convex "
+        "combination in the zone or a Farkas\nvector with margin 1e-5; only the closer calls "
+        "reach the named backend (--solver, default daqp\nwhere installed, else highs). Every "
+        "backend answer is checked against the problem's data."
+    )
     return 0
 
 

@@ -311,3 +311,9 @@ def test_warnings_are_one_line_each_and_quiet_silences_them(tmp_path: Path) -> N
 def test_reliability_options_are_documented(command: str) -> None:
     proc = icr(command, "--help")
     assert "--fix-normals" in proc.stdout and "--max-facets" in proc.stdout
+
+
+def test_backends_shows_the_compiled_certificate_stage_first() -> None:
+    lines = icr("backends").stdout.splitlines()
+    assert lines[1].startswith("(compiled certificates)")
+    assert "Farkas" in "\n".join(lines) and "checked against the problem's data" in "\n".join(lines)
