@@ -1,26 +1,27 @@
-"""Many prototype grasps at once, over a process pool (issue 6, throughput).
+"""Many prototype grasps at once, on a process pool or a Dask cluster (issues 6 and 25).
 
 Each job is one prototype grasp: a surface spec (a mesh path, ``builtin:NAME`` or ``ycb:NAME``,
 read by :func:`icr_opt.datasets.load_surface`), its centre points and the keyword arguments of
-:func:`icr_opt.regions.compute_regions`. :func:`compute_many` runs them on a
-:class:`concurrent.futures.ProcessPoolExecutor` and returns one :class:`JobResult` per job, in the
-order the jobs were given.
+:func:`icr_opt.regions.compute_regions`. :func:`compute_many` returns one :class:`JobResult`
+per job, in the order the jobs were given; :func:`iter_results` yields them as they finish.
+Where they run is an executor (:mod:`icr_opt.executors`): this process, the local process pool
+(the default), any :class:`concurrent.futures.Executor`, or a ``distributed.Client``.
 
-- Workers start with ``forkserver`` where the platform has it, else ``spawn``; never a plain
-  ``fork`` of a process that may hold threads. The forkserver imports the pipeline and grows
-  one tiny region set (``icr_opt._batch_warmup``) once, so every worker forks warm: numba's
-  kernels loaded, qhull and the LP backend imported.
-- A script that calls :func:`compute_many` needs the usual ``if __name__ == "__main__":``
-  guard, as for any spawn/forkserver pool.
-- Every worker loads each surface once: the initializer preloads the distinct surfaces of the
-  batch, and a per-worker cache covers the rest.
+- Workers receive jobs, never meshes: each worker loads a surface the first time a job needs
+  it and keeps it (the :data:`SURFACE_CACHE` most recently used), so a worker loads each mesh
+  once when the jobs come object by object.
 - Inside a worker the fingers grow serially (``parallel=False`` unless a job says otherwise), so
-  ``processes`` workers use ``processes`` cores.
-- Workers ignore SIGINT. On Ctrl-C (KeyboardInterrupt) in the caller, or any other exception,
-  the pending futures are cancelled, the workers are terminated and joined, and the exception
-  propagates: no worker outlives the call.
-- Progress: a tqdm bar on stderr when ``progress`` is true and stderr is a terminal; a callable
-  ``progress(done, total)`` is called instead when given.
+  ``N`` workers use ``N`` cores.
+- A job's document is the ``icr-opt regions --json`` one: :meth:`icr_opt.regions.Regions.to_json`
+  with the command's own keys (``mesh``, ``warnings``, ``parameters.scale``, ``family`` when the
+  job asks ``verify``).
+- Centres must be vertex indices: a fractional, boolean or out-of-range centre is that job's
+  :class:`~icr_opt.exceptions.InputError`, never rounded.
+- ``errors="return"`` turns every failure of a job into a result with its error, whatever the
+  exception, and a job whose worker died more than ``retries`` times into a
+  :class:`~icr_opt.exceptions.WorkerLost` result.
+- A script that uses the local pool needs the usual ``if __name__ == "__main__":`` guard, as
+  for any spawn/forkserver pool.
 
 Example
 -------
@@ -32,22 +33,24 @@ Example
 
 from __future__ import annotations
 
+import numbers
 import os
-import signal
+import socket
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections import OrderedDict
+from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from .exceptions import ICRError, InputError
+from .exceptions import InputError
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
     from .surface import Surface
 
-__all__ = ["Job", "JobResult", "compute_many", "run_job"]
+__all__ = ["Job", "JobResult", "compute_many", "iter_results", "run_job"]
 
 #: Keyword arguments of :func:`icr_opt.regions.compute_regions` a job may set.
 JOB_PARAMETERS = frozenset(
@@ -65,28 +68,20 @@ JOB_PARAMETERS = frozenset(
         "parallel",
         "fallback_solver",
         "certify",
+        "max_facets",
     }
 )
+#: Job keys that act after the regions: sample and certify ``verify`` family members.
+FAMILY_PARAMETERS = frozenset({"verify", "seed"})
+#: Convention choices that override the profile's (as ``icr-opt regions --origin`` etc.).
+SURFACE_OPTIONS = frozenset({"origin", "normals", "patch_metric", "center_wrench", "fix_normals"})
 #: Job keys that choose the surface rather than a compute_regions argument.
-SURFACE_KEYS = frozenset({"surface", "centers", "conventions", "scale", "name"})
+SURFACE_KEYS = frozenset({"surface", "centers", "conventions", "scale", "name"}) | SURFACE_OPTIONS
+
+#: Surfaces a worker keeps loaded (least recently used dropped first).
+SURFACE_CACHE = 16
 
 ProgressCallback = Callable[[int, int], None]
-
-#: Modules the forkserver imports once, so that no worker pays for them (missing ones are skipped).
-PRELOAD = (
-    "numpy",
-    "scipy.sparse",
-    "scipy.spatial",
-    "scipy.optimize",
-    "trimesh",
-    "icr_opt.regions",
-    "icr_opt._kernels",
-    "icr_opt.datasets",
-    "icr_opt.family",
-    "icr_opt.backends.highs_",
-    "icr_opt.batch",
-    "icr_opt._batch_warmup",  # grows one tiny region set, so workers fork with warm kernels
-)
 
 
 @dataclass(frozen=True)
@@ -97,34 +92,42 @@ class Job:
     ----------
     surface : str
         Mesh path, ``builtin:NAME`` or ``ycb:NAME`` (see :mod:`icr_opt.datasets`).
-    centers : tuple of int
-        Prototype centre points (vertex indices).
+    centers : tuple
+        Prototype centre points, vertex indices (checked by the worker, never rounded).
     params : dict
-        Keyword arguments of :func:`icr_opt.regions.compute_regions` (:data:`JOB_PARAMETERS`).
+        Keyword arguments of :func:`icr_opt.regions.compute_regions` (:data:`JOB_PARAMETERS`),
+        and ``verify``, ``seed`` (:data:`FAMILY_PARAMETERS`).
     conventions : str
         Profile name (``"paper"`` or ``"icrcpp"``).
     scale : float
         Mesh scale factor.
     name : str, optional
         A label kept in the result (default: the surface spec).
+    options : dict
+        Overrides of the profile (:data:`SURFACE_OPTIONS`: ``origin``, ``normals``,
+        ``patch_metric``, ``center_wrench``) and ``fix_normals``.
     """
 
     surface: str
-    centers: tuple[int, ...]
+    centers: tuple[Any, ...]
     params: Mapping[str, Any] = field(default_factory=dict)
     conventions: str = "paper"
     scale: float = 1.0
     name: str | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
     def of(cls, spec: Job | Mapping[str, Any], common: Mapping[str, Any] | None = None) -> Job:
         """A Job from a Job or a mapping (``surface``, ``centers`` and parameters), with
         ``common`` parameters under the job's own.
 
+        Only the shape is checked here; values (a centre, ``mu``) are checked by the job.
+
         Raises
         ------
         InputError
-            On a missing surface or centres, or an unknown parameter.
+            On a missing surface or centres, centres that are not a list, or an unknown
+            parameter.
         """
         common = dict(common or {})
         if isinstance(spec, Job):
@@ -134,6 +137,7 @@ class Job:
                 "conventions": spec.conventions,
                 "scale": spec.scale,
                 "name": spec.name,
+                **dict(spec.options),
                 **dict(spec.params),
             }
         elif isinstance(spec, Mapping):
@@ -149,23 +153,30 @@ class Job:
         surface = fields.pop("surface")
         if not isinstance(surface, (str, os.PathLike)):
             raise InputError(f"a job's surface must be a path or spec string, not {surface!r}")
-        try:
-            centers = tuple(int(c) for c in fields.pop("centers"))
-        except (TypeError, ValueError):
-            raise InputError("a job's centers must be a list of vertex indices") from None
+        centers = fields.pop("centers")
+        if isinstance(centers, (str, bytes, Mapping)) or not isinstance(centers, Iterable):
+            raise InputError(f"a job's centers must be a list of vertex indices, not {centers!r}")
+        centers = tuple(centers)
         conventions = fields.pop("conventions", "paper")
-        scale = float(fields.pop("scale", 1.0))
+        scale = fields.pop("scale", 1.0)
         name = fields.pop("name", None)
+        options = {k: fields.pop(k) for k in list(fields) if k in SURFACE_OPTIONS}
         params = {**common, **fields}
-        unknown = sorted(set(params) - JOB_PARAMETERS)
+        unknown = sorted(set(params) - JOB_PARAMETERS - FAMILY_PARAMETERS)
         if unknown:
-            raise InputError(f"unknown job parameter(s) {unknown}; use {sorted(JOB_PARAMETERS)}")
-        return cls(os.fspath(surface), centers, params, str(conventions), scale, name)
+            allowed = sorted(JOB_PARAMETERS | FAMILY_PARAMETERS | SURFACE_KEYS)
+            raise InputError(f"unknown job parameter(s) {unknown}; use {allowed}")
+        return cls(os.fspath(surface), centers, params, conventions, scale, name, options)
 
     @property
-    def surface_key(self) -> tuple[str, str, float]:
+    def surface_key(self) -> tuple[Any, ...]:
         """What identifies the loaded surface in a worker's cache."""
-        return (self.surface, self.conventions, self.scale)
+        opts = tuple(sorted((k, _hashable(v)) for k, v in self.options.items()))
+        return (self.surface, self.conventions, self.scale, opts)
+
+
+def _hashable(v: Any) -> Any:
+    return tuple(v) if isinstance(v, list) else v
 
 
 @dataclass
@@ -179,14 +190,17 @@ class JobResult:
     job : Job
     regions : list of (n_f,) int arrays, or None on error
     document : dict or None
-        :meth:`icr_opt.regions.Regions.to_json` of the result.
+        The ``icr-opt regions --json`` document of the result.
     error : str or None
-        ``"ErrorType: message"`` when the job raised an :class:`icr_opt.ICRError` and
-        ``errors="return"``.
+        ``"ErrorType: message"`` when the job failed and ``errors="return"``.
     seconds : float
         Wall-clock time of the job inside its worker.
     cpu_seconds : float
         CPU time of the worker process during the job (``time.process_time``).
+    attempts : int
+        Times the job was started (more than 1 when a worker died under it).
+    worker : str
+        ``host:pid`` of the process that ran it (empty when none finished it).
     """
 
     index: int
@@ -196,80 +210,138 @@ class JobResult:
     error: str | None
     seconds: float
     cpu_seconds: float = 0.0
+    attempts: int = 1
+    worker: str = ""
 
     @property
     def ok(self) -> bool:
         return self.error is None
 
     @property
+    def error_type(self) -> str | None:
+        """The class name of the error (``"NotForceClosure"``, ``"WorkerLost"``, ...)."""
+        return None if self.error is None else self.error.split(":", 1)[0]
+
+    @property
     def sizes(self) -> list[int]:
         return [] if self.regions is None else [len(r) for r in self.regions]
 
 
+def failed(index: int, job: Job, exc: BaseException | str, attempts: int = 1) -> JobResult:
+    """A result that records ``exc`` as the job's error."""
+    why = exc if isinstance(exc, str) else f"{type(exc).__name__}: {exc}"
+    return JobResult(index, job, None, None, " ".join(why.split()), 0.0, 0.0, attempts)
+
+
 # -- the worker side ---------------------------------------------------------------------------
 
-_SURFACES: dict[tuple[str, str, float], Surface] = {}
+_SURFACES: OrderedDict[tuple[Any, ...], Surface] = OrderedDict()
 
 
-def _surface(key: tuple[str, str, float]) -> Surface:
+def _surface(job: Job) -> Surface:
+    key = job.surface_key
     surf = _SURFACES.get(key)
-    if surf is None:
-        from .datasets import load_surface
+    if surf is not None:
+        _SURFACES.move_to_end(key)
+        return surf
+    from .conventions import Conventions
+    from .datasets import load_surface
 
-        spec, conventions, scale = key
-        surf = load_surface(spec, conventions, scale=scale)
-        _SURFACES[key] = surf
+    opts = dict(job.options)
+    fix_normals = opts.pop("fix_normals", False)
+    if not isinstance(fix_normals, bool):
+        raise InputError(f"fix_normals must be true or false, not {fix_normals!r}")
+    if not isinstance(job.conventions, str):
+        raise InputError(f"conventions must be a profile name, not {job.conventions!r}")
+    if isinstance(opts.get("origin"), list):
+        opts["origin"] = tuple(opts["origin"])
+    from ._validate import real
+
+    scale = real("scale", job.scale, minimum=0.0, open_minimum=True)
+    conv = Conventions.from_profile(job.conventions, **opts)
+    surf = load_surface(job.surface, conv, scale=scale, fix_normals=fix_normals)
+    _SURFACES[key] = surf
+    while len(_SURFACES) > SURFACE_CACHE:
+        _SURFACES.popitem(last=False)
     return surf
 
 
-def _init_worker(keys: Sequence[tuple[str, str, float]]) -> None:
-    """Pool initializer: leave Ctrl-C to the parent, warm up, preload the batch's surfaces."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import icr_opt._batch_warmup  # noqa: F401 - already done in a forkserver; spawn pays here
+def check_centers(values: Sequence[Any]) -> list[int]:
+    """The job's centres as ints: an integer (or a float with no fractional part) each.
 
-    for key in keys:
-        try:
-            _surface(key)
-        except ICRError:
-            pass  # the job that needs it reports the error
+    Raises
+    ------
+    InputError
+        On a boolean, a fraction, a non-number or an empty list; nothing is rounded.
+    """
+    if len(values) == 0:
+        raise InputError("centers is empty: give one vertex index per finger")
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise InputError(f"centre {v!r} is not a vertex index")
+        if not isinstance(v, numbers.Integral):
+            x = float(v)
+            if not x.is_integer():
+                raise InputError(f"centre {v!r} is not an integer vertex index (never rounded)")
+            v = int(x)
+        out.append(int(v))
+    return out
+
+
+def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
+    import warnings
+
+    from .regions import compute_regions
+
+    params = dict(job.params)
+    verify = params.pop("verify", 0) or 0
+    seed = params.pop("seed", 0)
+    params.setdefault("parallel", False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        surf = _surface(job)
+        centres = check_centers(job.centers)
+        surf.check_indices(centres)
+        res = compute_regions(surf, centres, object_name=job.name or job.surface, **params)
+        doc = res.to_json()
+        if verify:
+            doc["family"] = res.verify_family(int(verify), seed=seed).as_dict()
+    doc["parameters"]["scale"] = float(job.scale)
+    doc["parameters"]["fix_normals"] = bool(job.options.get("fix_normals", False))
+    doc["parameters"]["max_facets"] = params.get("max_facets")
+    doc["mesh"] = dict(getattr(surf, "diagnostics", {}))
+    doc["warnings"] = list(dict.fromkeys(" ".join(str(w.message).split()) for w in caught))
+    return res.regions, doc
+
+
+def _worker_name() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
 
 
 def run_job(index: int, job: Job, errors: str = "raise") -> JobResult:
-    """Compute one job in this process (what a worker runs); surfaces are cached."""
-    from .regions import compute_regions
+    """Compute one job in this process (what a worker runs); surfaces are cached.
 
+    With ``errors="return"`` any exception of the job (an :class:`~icr_opt.ICRError` or not)
+    becomes the result's ``error``; with ``"raise"`` it propagates.
+    """
     t, c = time.perf_counter(), time.process_time()
-    params = dict(job.params)
-    params.setdefault("parallel", False)
     try:
-        surf = _surface(job.surface_key)
-        res = compute_regions(
-            surf, list(job.centers), object_name=job.name or job.surface, **params
-        )
-    except ICRError as exc:
+        regions, doc = _compute(job)
+    except Exception as exc:
         if errors == "raise":
             raise
-        why = f"{type(exc).__name__}: {exc}"
-        return JobResult(
-            index, job, None, None, why, time.perf_counter() - t, time.process_time() - c
-        )
+        res = failed(index, job, exc)
+        res.seconds, res.cpu_seconds = time.perf_counter() - t, time.process_time() - c
+        res.worker = _worker_name()
+        return res
     return JobResult(
-        index, job, res.regions, res.to_json(), None, time.perf_counter() - t,
-        time.process_time() - c,
+        index, job, regions, doc, None, time.perf_counter() - t, time.process_time() - c,
+        worker=_worker_name(),
     )  # fmt: skip
 
 
 # -- the caller side ---------------------------------------------------------------------------
-
-
-def _context() -> Any:
-    import multiprocessing as mp
-
-    if "forkserver" in mp.get_all_start_methods():
-        ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(list(PRELOAD))
-        return ctx
-    return mp.get_context("spawn")
 
 
 class _Progress:
@@ -279,12 +351,9 @@ class _Progress:
         self.callback: ProgressCallback | None = progress if callable(progress) else None
         self.bar: Any = None
         if progress is True and sys.stderr is not None and sys.stderr.isatty():
-            try:
-                from tqdm import tqdm
-            except ImportError:  # pragma: no cover - tqdm is a dependency
-                tqdm = None
-            if tqdm is not None:
-                self.bar = tqdm(total=total, desc="grasps", unit="grasp", file=sys.stderr)
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc="grasps", unit="grasp", file=sys.stderr)
 
     def step(self) -> None:
         self.done += 1
@@ -298,18 +367,32 @@ class _Progress:
             self.bar.close()
 
 
-def _terminate(pool: Any) -> None:
-    """Cancel what is queued and stop every worker now (used on Ctrl-C or an error)."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())  # before shutdown clears it
-    for p in procs:
-        if p.is_alive():
-            p.terminate()
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        p.join(timeout=5)
-        if p.is_alive():  # pragma: no cover - a worker stuck in C code ignoring SIGTERM
-            p.kill()
-            p.join(timeout=5)
+def _check_errors(errors: str) -> None:
+    if errors not in ("raise", "return"):
+        raise InputError(f"errors must be 'raise' or 'return', not {errors!r}")
+
+
+def iter_results(
+    jobs: Iterable[Job | Mapping[str, Any]],
+    executor: Any = None,
+    *,
+    processes: int | None = None,
+    errors: str = "raise",
+    retries: int = 2,
+    **common: Any,
+) -> Generator[JobResult, None, None]:
+    """Yield each job's :class:`JobResult` as it finishes (any order; ``index`` says which).
+
+    ``executor`` and ``processes`` choose where the jobs run (see :func:`compute_many`). Closing
+    the iterator early (or an exception while it runs) cancels the jobs not yet finished and,
+    for the local pool, stops its workers.
+    """
+    from .executors import runner_for
+
+    _check_errors(errors)
+    specs = [Job.of(j, common) for j in jobs]
+    runner = runner_for(executor, processes, len(specs), retries)
+    return runner.run(list(enumerate(specs)), errors)
 
 
 def compute_many(
@@ -317,26 +400,37 @@ def compute_many(
     processes: int | None = None,
     progress: bool | ProgressCallback = True,
     *,
+    executor: Any = None,
     errors: str = "raise",
+    retries: int = 2,
     **common: Any,
 ) -> list[JobResult]:
-    """Compute the regions of many prototype grasps, over a process pool.
+    """Compute the regions of many prototype grasps, on a process pool or a cluster.
 
     Parameters
     ----------
     jobs : iterable of Job or mapping
         Each a :class:`Job`, or a mapping with ``surface``, ``centers`` and optionally
-        ``conventions``, ``scale``, ``name`` and :func:`icr_opt.regions.compute_regions`
-        keyword arguments.
+        ``conventions``, ``scale``, ``name``, :data:`SURFACE_OPTIONS`, ``verify``, ``seed``
+        and :func:`icr_opt.regions.compute_regions` keyword arguments.
     processes : int, optional
-        Worker processes; default ``os.cpu_count()``, never more than the number of jobs. With
-        1 the jobs run in this process, one after another (no pool).
+        Workers of the local process pool; default ``os.cpu_count()``, never more than the
+        number of jobs. With 1 the jobs run in this process, one after another (no pool).
     progress : bool or callable
         A tqdm bar on stderr when true and stderr is a terminal; a callable gets
         ``(done, total)`` after each job.
+    executor : concurrent.futures.Executor or distributed.Client, optional
+        Run the jobs there instead of the local pool (``processes`` is then ignored). A
+        ``distributed.Client`` retries a job whose worker died as its scheduler's
+        ``allowed-failures`` says; a broken process pool that is not ours cannot be restarted,
+        so its unfinished jobs fail.
     errors : ``"raise"`` or ``"return"``
-        On an :class:`icr_opt.ICRError` in a job (e.g. a grasp that is not force closure):
-        stop the batch and raise it, or record it in that job's :attr:`JobResult.error` and go on.
+        On a failed job: stop the batch and raise its exception, or record it in that job's
+        :attr:`JobResult.error` and go on. Either way a job whose worker died is started again
+        up to ``retries`` times (local pool) before it counts as failed
+        (:class:`~icr_opt.exceptions.WorkerLost`).
+    retries : int
+        Restarts of a job whose worker process died (local pool).
     **common
         Parameters for every job (a job's own parameters win), e.g. ``mu=0.8, alpha=0.5``.
 
@@ -351,47 +445,20 @@ def compute_many(
     InputError
         On a malformed job or option, before any work.
     KeyboardInterrupt
-        After cancelling the pending jobs and stopping every worker.
+        After cancelling the pending jobs and stopping every worker of the local pool.
     """
-    if errors not in ("raise", "return"):
-        raise InputError(f"errors must be 'raise' or 'return', not {errors!r}")
+    _check_errors(errors)
     specs = [Job.of(j, common) for j in jobs]
-    if processes is None:
-        processes = os.cpu_count() or 1
-    if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
-        raise InputError(f"processes must be a positive integer, not {processes!r}")
-    processes = min(processes, max(len(specs), 1))
+    results: list[JobResult | None] = [None] * len(specs)
     bar = _Progress(len(specs), progress)
     try:
-        if processes == 1:
-            out = []
-            for i, job in enumerate(specs):
-                out.append(run_job(i, job, errors))
-                bar.step()
-            return out
-        return _pooled(specs, processes, errors, bar)
-    finally:
-        bar.close()
-
-
-def _pooled(specs: list[Job], processes: int, errors: str, bar: _Progress) -> list[JobResult]:
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    keys = list(dict.fromkeys(j.surface_key for j in specs))
-    pool = ProcessPoolExecutor(
-        max_workers=processes, mp_context=_context(), initializer=_init_worker, initargs=(keys,)
-    )
-    results: list[JobResult | None] = [None] * len(specs)
-    try:
-        pending = {pool.submit(run_job, i, job, errors) for i, job in enumerate(specs)}
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                res = fut.result()  # re-raises a job's exception here
+        it = iter_results(specs, executor, processes=processes, errors=errors, retries=retries)
+        try:
+            for res in it:
                 results[res.index] = res
                 bar.step()
-    except BaseException:
-        _terminate(pool)
-        raise
-    pool.shutdown(wait=True)
+        finally:
+            it.close()
+    finally:
+        bar.close()
     return [r for r in results if r is not None]

@@ -173,6 +173,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("regions_json", metavar="REGIONS.json")
     v.add_argument("--png", default=None)
     v.add_argument("--ply", default=None)
+
+    from .sweep import add_batch_parser  # light: argparse only until the command runs
+
+    add_batch_parser(sub)
     return root
 
 
@@ -492,6 +496,12 @@ def cmd_render(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_batch(a: argparse.Namespace) -> int:
+    from .sweep import cmd_batch as run_batch
+
+    return run_batch(a)
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], Any]] = {
     "quality": cmd_quality,
     "regions": cmd_regions,
@@ -499,6 +509,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], Any]] = {
     "objects": cmd_objects,
     "demo": cmd_demo,
     "render": cmd_render,
+    "batch": cmd_batch,
 }
 
 

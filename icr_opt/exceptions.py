@@ -17,6 +17,7 @@ __all__ = [
     "TaskNotContained",
     "NotForceClosure",
     "HullTooLarge",
+    "WorkerLost",
 ]
 
 
@@ -57,3 +58,7 @@ class HullTooLarge(ICRError):
 
     Raised before qhull starts (see :mod:`icr_opt.guard`).
     """
+
+
+class WorkerLost(ICRError):
+    """A batch job's worker process died under it more times than the retries allow."""

@@ -140,3 +140,103 @@ def test_keyboard_interrupt_leaves_no_workers() -> None:
         time.sleep(0.05)
     assert all(_gone(p) for p in pids), pids
     assert not [p for p in mp.active_children() if p.pid in pids]
+
+
+# -- failures of any kind, workers that die, executors (issue 25) ------------------------------
+
+
+def test_errors_return_any_exception() -> None:
+    c = _vector()["centers"]
+    good = {"surface": PATH, "centers": c, "conventions": "icrcpp"}
+    jobs = [
+        {**good, "task": "not a task"},  # not an ICRError inside compute_regions
+        {**good, "inclusion": "exact", "solver_opts": 5},
+        good,
+        {**good, "surface": str(DATA / "missing.obj")},
+    ]
+    out = compute_many(jobs, processes=1, progress=False, errors="return", **_common())
+    assert [r.index for r in out] == [0, 1, 2, 3]
+    assert not out[0].ok and not out[1].ok and out[2].ok and not out[3].ok
+    assert out[3].error_type == "MeshError"
+    assert all(r.error and r.regions is None for r in (out[0], out[1], out[3]))
+    assert [r.tolist() for r in out[2].regions] == _serial(good)
+
+
+@pytest.mark.parametrize(
+    ("bad", "needle"),
+    [(1.5, "not an integer"), (True, "not a vertex index"), (10**6, "out of range"), ("7", "not")],
+)
+def test_bad_centres_are_job_errors_never_rounded(bad: object, needle: str) -> None:
+    c = list(_vector()["centers"])
+    job = {"surface": PATH, "centers": [bad, *c[1:]], "conventions": "icrcpp"}
+    assert Job.of(job).centers[0] is bad  # kept as given
+    good = {"surface": PATH, "centers": c, "conventions": "icrcpp"}
+    out = compute_many([job, good], processes=1, progress=False, errors="return", **_common())
+    assert out[0].error_type == "InputError" and needle in out[0].error
+    assert out[1].ok
+    with pytest.raises(InputError):
+        compute_many([job], processes=1, progress=False, **_common())
+
+
+def test_integral_float_centres_are_indices() -> None:
+    c = _vector()["centers"]
+    job = {"surface": PATH, "centers": [float(x) for x in c], "conventions": "icrcpp"}
+    (res,) = compute_many([job], processes=1, progress=False, **_common())
+    assert res.document["centers"] == c
+
+
+def test_thread_pool_executor_equals_serial() -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = _jobs()
+    with ThreadPoolExecutor(2) as ex:
+        out = compute_many(jobs, executor=ex, progress=False, **_common())
+    assert [[r.tolist() for r in res.regions] for res in out] == [_serial(j) for j in jobs]
+    with pytest.raises(InputError, match="executor"):
+        compute_many(jobs, executor=object(), progress=False, **_common())
+
+
+def _patch_jobs(n: int, radius: float = 0.002) -> list[dict]:
+    c = _vector()["centers"]
+    return [
+        {"surface": PATH, "centers": c, "conventions": "icrcpp", "patch_radius": radius,
+         "alpha": round(0.3 + 0.4 * k / n, 4), "tws_radius": None}
+        for k in range(n)
+    ]  # fmt: skip
+
+
+def test_pool_retries_a_job_whose_worker_was_killed() -> None:
+    import signal
+
+    killed: list[int] = []
+
+    def kill_one(done: int, total: int) -> None:
+        if not killed:
+            pid = next(p.pid for p in mp.active_children() if p.pid is not None)
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    jobs = _patch_jobs(10)
+    out = compute_many(jobs, processes=2, progress=kill_one, errors="return", **_common())
+    assert killed
+    assert all(r.ok for r in out), [r.error for r in out]
+    assert [[r.tolist() for r in res.regions] for res in out] == [_serial(j) for j in jobs]
+    assert max(r.attempts for r in out) == 2  # charged once, then run alone
+    assert all(not r.worker.endswith(f":{killed[0]}") for r in out if r.attempts == 2)
+
+
+def test_pool_gives_up_on_a_job_that_kills_every_worker() -> None:
+    from _batch_faults import die_on_poison
+
+    from icr_opt.exceptions import WorkerLost
+    from icr_opt.executors import PoolRunner
+
+    jobs = [Job.of(j, _common()) for j in _patch_jobs(4, 0.0)]
+    jobs[1] = Job.of({**_patch_jobs(1, 0.0)[0], "name": "poison"}, _common())
+    runner = PoolRunner(2, retries=1, fn=die_on_poison)
+    out = sorted(runner.run(list(enumerate(jobs)), "return"), key=lambda r: r.index)
+    assert [r.ok for r in out] == [True, False, True, True]
+    assert out[1].error_type == "WorkerLost" and out[1].attempts == 2
+    assert runner.pools_started >= 2  # a fresh pool after each death
+    with pytest.raises(WorkerLost):
+        list(PoolRunner(2, retries=0, fn=die_on_poison).run(list(enumerate(jobs)), "raise"))

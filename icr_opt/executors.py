@@ -1,0 +1,391 @@
+"""Where batch jobs run: one interface over this process, the local pool and Dask (issue 25).
+
+A runner takes ``(index, job)`` pairs and yields each :class:`~icr_opt.batch.JobResult` as it
+finishes. :func:`runner_for` picks one:
+
+- ``SerialRunner``: this process, one job after another (``processes=1``).
+- ``PoolRunner``: the local process pool (the default), one worker a core. Workers start with
+  ``forkserver`` where the platform has it, else ``spawn``; never a plain ``fork`` of a process
+  that may hold threads. The forkserver imports the pipeline and grows one tiny region set
+  (:mod:`icr_opt._batch_warmup`) once, so every worker forks warm. Workers ignore SIGINT; on
+  Ctrl-C, an error or an early close the queued jobs are cancelled and every worker is
+  terminated and joined.
+- ``FuturesRunner``: any :class:`concurrent.futures.Executor` the caller owns.
+- ``DaskRunner``: a ``distributed.Client``; ``distributed`` is imported only here, so the default
+  install needs no Dask.
+
+A worker that dies breaks a process pool, and every job running in it fails with it. The pool
+runner keeps at most ``workers + 1`` jobs in flight, charges each of them one failed attempt,
+starts a fresh pool and runs the charged jobs again one at a time after the others, so a job that
+kills its worker is found and, after ``retries`` restarts, recorded as
+:class:`~icr_opt.exceptions.WorkerLost` while the jobs that only shared the pool with it finish.
+Dask reschedules the tasks of a dead worker itself and gives up on a task after its scheduler's
+``distributed.scheduler.allowed-failures`` deaths (``KilledWorker``, recorded as ``WorkerLost``).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from collections import Counter, deque
+from collections.abc import Callable, Generator, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from .batch import Job, JobResult, failed, run_job
+from .exceptions import InputError, WorkerLost
+
+__all__ = [
+    "DaskRunner",
+    "FuturesRunner",
+    "PoolRunner",
+    "Runner",
+    "SerialRunner",
+    "local_cluster",
+    "runner_for",
+]
+
+#: Modules the forkserver imports once, so that no worker pays for them (missing ones are skipped).
+PRELOAD = (
+    "numpy",
+    "scipy.sparse",
+    "scipy.spatial",
+    "scipy.optimize",
+    "trimesh",
+    "icr_opt.regions",
+    "icr_opt._kernels",
+    "icr_opt.datasets",
+    "icr_opt.family",
+    "icr_opt.backends.highs_",
+    "icr_opt.batch",
+    "icr_opt.executors",
+    "icr_opt._batch_warmup",  # grows one tiny region set, so workers fork with warm kernels
+)
+
+Task = tuple[int, Job]
+JobFn = Callable[[int, Job, str], JobResult]
+
+
+class Runner:
+    """Runs ``(index, job)`` pairs and yields their results as they finish."""
+
+    name = "runner"
+    workers = 1
+
+    def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return self.name
+
+
+class SerialRunner(Runner):
+    """This process, one job after another."""
+
+    name = "this process"
+
+    def __init__(self, fn: JobFn = run_job) -> None:
+        self.fn = fn
+
+    def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
+        for i, job in tasks:
+            yield self.fn(i, job, errors)
+
+
+# -- the local process pool -------------------------------------------------------------------
+
+
+def _context() -> Any:
+    import multiprocessing as mp
+
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(list(PRELOAD))
+        return ctx
+    return mp.get_context("spawn")
+
+
+def _init_worker(preload: Sequence[Job]) -> None:
+    """Pool initializer: leave Ctrl-C to the parent, warm up, preload the batch's surfaces."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import icr_opt._batch_warmup  # noqa: F401 - already done in a forkserver; spawn pays here
+
+    from .batch import _surface
+
+    for job in preload:
+        try:
+            _surface(job)
+        except Exception:  # noqa: BLE001 - the job that needs it reports the error
+            pass
+
+
+def _terminate(pool: Any) -> None:
+    """Cancel what is queued and stop every worker now (used on Ctrl-C or an error)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # before shutdown clears it
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        p.join(timeout=5)
+        if p.is_alive():  # pragma: no cover - a worker stuck in C code ignoring SIGTERM
+            p.kill()
+            p.join(timeout=5)
+
+
+class PoolRunner(Runner):
+    """The local process pool, restarted when a worker dies (see the module's docstring)."""
+
+    def __init__(self, processes: int, retries: int = 2, fn: JobFn = run_job) -> None:
+        self.workers = processes
+        self.retries = retries
+        self.fn = fn
+        self.pool: Any = None
+        self.pools_started = 0
+
+    def describe(self) -> str:
+        return f"the local pool ({self.workers} workers)"
+
+    def _new_pool(self, preload: list[Job]) -> Any:
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.pools_started += 1
+        return ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=_context(), initializer=_init_worker,
+            initargs=(preload,),
+        )  # fmt: skip
+
+    def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
+        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
+
+        from .batch import SURFACE_CACHE
+
+        firsts = {job.surface_key: job for _, job in reversed(tasks)}
+        preload = list(reversed(firsts.values()))[:SURFACE_CACHE]
+        todo: deque[Task] = deque(tasks)
+        suspects: deque[Task] = deque()  # charged once: run alone, so a death is theirs
+        charges: Counter[int] = Counter()
+        inflight: dict[Any, Task] = {}
+        finished = False
+        try:
+            while todo or suspects or inflight:
+                if self.pool is None:
+                    self.pool = self._new_pool(preload)
+                if todo:
+                    while todo and len(inflight) <= self.workers:
+                        i, job = todo.popleft()
+                        inflight[self.pool.submit(self.fn, i, job, errors)] = (i, job)
+                elif suspects and not inflight:
+                    i, job = suspects.popleft()
+                    inflight[self.pool.submit(self.fn, i, job, errors)] = (i, job)
+                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
+                    wait(list(inflight))  # the break fails every job in flight at once
+                    done = set(inflight)
+                    self.pool.shutdown(wait=True)
+                    self.pool = None
+                for fut in done:
+                    i, job = inflight.pop(fut)
+                    exc = fut.exception()
+                    if exc is None:
+                        res = fut.result()
+                        res.attempts = charges[i] + 1
+                        yield res
+                    elif isinstance(exc, BrokenProcessPool):
+                        charges[i] += 1
+                        if charges[i] <= self.retries:
+                            suspects.append((i, job))
+                            continue
+                        lost = WorkerLost(
+                            f"the worker process running this job died {charges[i]} times "
+                            f"({type(exc).__name__}: {exc})"
+                        )
+                        if errors == "raise":
+                            raise lost
+                        yield failed(i, job, lost, charges[i])
+                    elif errors == "raise":
+                        raise exc
+                    else:  # a result that does not pickle, say
+                        yield failed(i, job, exc, charges[i] + 1)
+            finished = True
+        finally:
+            if self.pool is not None:
+                if finished:
+                    self.pool.shutdown(wait=True)
+                else:
+                    _terminate(self.pool)
+                self.pool = None
+
+
+# -- an executor the caller owns --------------------------------------------------------------
+
+
+class FuturesRunner(Runner):
+    """Any :class:`concurrent.futures.Executor`; a broken one fails the jobs it still held."""
+
+    def __init__(self, executor: Any, fn: JobFn = run_job) -> None:
+        self.executor = executor
+        self.fn = fn
+        self.workers = int(getattr(executor, "_max_workers", 0) or 1)
+
+    def describe(self) -> str:
+        return type(self.executor).__name__
+
+    def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
+        from concurrent.futures import BrokenExecutor, as_completed
+
+        futs: dict[Any, Task] = {}
+        try:
+            for n, (i, job) in enumerate(tasks):
+                try:
+                    futs[self.executor.submit(self.fn, i, job, errors)] = (i, job)
+                except BrokenExecutor as exc:
+                    if errors == "raise":
+                        raise WorkerLost(f"the executor is broken: {exc}") from exc
+                    for i2, job2 in tasks[n:]:
+                        yield failed(i2, job2, WorkerLost(f"the executor is broken ({exc})"))
+                    break
+            for fut in as_completed(futs):
+                i, job = futs.pop(fut)
+                err: BaseException | None = fut.exception()
+                if err is None:
+                    yield fut.result()
+                    continue
+                if isinstance(err, BrokenExecutor):
+                    err = WorkerLost(f"the worker running this job died ({err})")
+                if errors == "raise":
+                    raise err
+                yield failed(i, job, err)
+        finally:
+            for fut in futs:
+                fut.cancel()
+
+
+# -- Dask -------------------------------------------------------------------------------------
+
+
+def is_dask_client(obj: Any) -> bool:
+    """Whether ``obj`` is a ``distributed.Client`` (without importing distributed)."""
+    return any(
+        c.__name__ == "Client" and c.__module__.startswith("distributed") for c in type(obj).__mro__
+    )
+
+
+class DaskRunner(Runner):
+    """A ``distributed.Client``: every job a task, the scheduler placing and retrying them."""
+
+    def __init__(self, client: Any, fn: JobFn = run_job) -> None:
+        self.client = client
+        self.fn = fn
+        try:
+            self.workers = max(len(client.scheduler_info().get("workers", {})), 1)
+        except Exception:  # noqa: BLE001 - only used for messages
+            self.workers = 1
+
+    def describe(self) -> str:
+        addr = getattr(getattr(self.client, "scheduler", None), "address", "?")
+        return f"the Dask cluster at {addr} ({self.workers} workers)"
+
+    def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
+        from distributed import as_completed
+
+        futs: dict[Any, Task] = {}
+        try:
+            for i, job in tasks:
+                fut = self.client.submit(self.fn, i, job, errors, pure=False)
+                futs[fut] = (i, job)
+            for fut in as_completed(list(futs)):
+                i, job = futs.pop(fut)
+                if fut.status == "finished":
+                    res = fut.result()
+                else:
+                    why: BaseException = fut.exception()
+                    if type(why).__name__ == "KilledWorker":
+                        why = WorkerLost(f"the workers running this job died ({why})")
+                    if errors == "raise":
+                        raise why
+                    res = failed(i, job, why)
+                fut.release()
+                yield res
+        finally:
+            if futs:
+                self.client.cancel(list(futs))
+
+
+def _need_distributed() -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        raise InputError("Dask executors need dask[distributed]: pip install 'icr-opt[cluster]'")
+
+
+@contextmanager
+def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
+    """A ``distributed.Client`` on a fresh ``LocalCluster`` of ``workers`` processes, one
+    thread each, closed on exit. A task is given up after its worker died ``retries + 1``
+    times."""
+    _need_distributed()
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=logging.ERROR, preload=["icr_opt._batch_warmup"],
+        )  # fmt: skip
+    try:
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+@contextmanager
+def connect(address: str, timeout: float = 10.0) -> Iterator[Any]:
+    """A ``distributed.Client`` of the scheduler at ``address`` (``tcp://HOST:PORT``)."""
+    _need_distributed()
+    from distributed import Client
+
+    try:
+        client = Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def runner_for(executor: Any, processes: int | None, n_jobs: int, retries: int = 2) -> Runner:
+    """The runner for ``executor`` (None: the local pool of ``processes`` workers).
+
+    Raises
+    ------
+    InputError
+        On a bad ``processes`` or ``retries``, or an executor of no known kind.
+    """
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise InputError(f"retries must be a non-negative integer, not {retries!r}")
+    if executor is None:
+        if processes is None:
+            processes = os.cpu_count() or 1
+        if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
+            raise InputError(f"processes must be a positive integer, not {processes!r}")
+        processes = min(processes, max(n_jobs, 1))
+        return SerialRunner() if processes == 1 else PoolRunner(processes, retries)
+    from concurrent.futures import Executor
+
+    if isinstance(executor, Executor):
+        return FuturesRunner(executor)
+    if is_dask_client(executor):
+        return DaskRunner(executor)
+    raise InputError(
+        "executor must be a concurrent.futures.Executor or a distributed.Client, not "
+        f"{type(executor).__name__}"
+    )
