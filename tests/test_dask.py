@@ -1,0 +1,145 @@
+"""Batches on a real ``distributed.LocalCluster(n_workers=2, processes=True)`` (issue 25).
+
+One cluster, started here, serves every test (its start-up costs seconds). Small jobs: the
+RedCup_5k reference grasp with point contacts or 2 mm patches (tens of ms each).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import DATA, reference_surface, reference_vectors, requires_reference
+
+pytest.importorskip("distributed")
+
+from icr_opt.batch import Job, compute_many, iter_results  # noqa: E402
+from icr_opt.regions import compute_regions  # noqa: E402
+
+pytestmark = requires_reference
+
+PATH = str(DATA / "RedCup_5k.obj")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _centers() -> list[int]:
+    return next(v["centers"] for v in reference_vectors() if v["model"] == "RedCup_5k")
+
+
+COMMON = dict(mu=0.8, cone_edges=6)
+
+
+def _jobs(n: int, radius: float = 0.002) -> list[dict]:
+    return [
+        {"surface": PATH, "centers": _centers(), "conventions": "icrcpp", "patch_radius": radius,
+         "alpha": round(0.3 + 0.4 * k / n, 4)}
+        for k in range(n)
+    ]  # fmt: skip
+
+
+def _serial(job: dict) -> list[list[int]]:
+    j = Job.of(job, COMMON)
+    res = compute_regions(
+        reference_surface("RedCup_5k"), list(j.centers), **{**j.params, "parallel": False}
+    )
+    return [r.tolist() for r in res.regions]
+
+
+@pytest.fixture(scope="module")
+def client():
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 3}):
+        cluster = LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )  # fmt: skip
+    c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def test_regions_equal_serial_and_a_failing_job(client) -> None:
+    good = _jobs(3, 0.0)
+    no_fc = {"surface": PATH, "centers": _centers()[:2], "conventions": "icrcpp"}
+    fraction = {**good[0], "centers": [_centers()[0] + 0.5, *_centers()[1:]]}
+    jobs = [good[0], no_fc, good[1], fraction, good[2]]
+    out = compute_many(jobs, executor=client, progress=False, errors="return", **COMMON)
+    assert [r.index for r in out] == [0, 1, 2, 3, 4]
+    assert [r.ok for r in out] == [True, False, True, False, True]
+    assert out[1].error_type == "NotForceClosure"
+    assert out[3].error_type == "InputError" and "never rounded" in out[3].error
+    for k in (0, 2, 4):
+        assert out[k].document["regions"] == _serial(jobs[k])
+    assert len({r.worker for r in out}) == 2  # both workers took jobs
+
+
+def test_a_worker_killed_mid_batch_still_gives_every_result(client) -> None:
+    jobs = _jobs(16)
+    pids = client.run(os.getpid)  # worker address -> pid
+    results = []
+    killed = None
+    for res in iter_results(jobs, client, errors="return", **COMMON):
+        results.append(res)
+        if killed is None:
+            busy = [w for w, keys in client.processing().items() if keys]
+            if busy:
+                killed = pids[busy[0]]
+                os.kill(killed, signal.SIGKILL)
+    assert killed is not None
+    assert len(results) == len(jobs) and all(r.ok for r in results), [r.error for r in results]
+    results.sort(key=lambda r: r.index)
+    assert [r.document["regions"] for r in results] == [_serial(j) for j in jobs]
+    client.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next tests
+
+
+def _batch(jobs_file: Path, out: Path, address: str, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "icr_opt.cli", "batch", str(jobs_file), "--out", str(out),
+         "--scheduler", address, *extra],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def test_resume_after_sigkill_runs_only_the_missing_jobs(client, tmp_path: Path) -> None:
+    jobs = [{**j, "mu": 0.8, "cone_edges": 6} for j in _jobs(16)]
+    jobs_file = tmp_path / "jobs.jsonl"
+    jobs_file.write_text("".join(json.dumps(j) + "\n" for j in jobs))
+    out = tmp_path / "out"
+    results = out / "results"
+    address = client.scheduler.address
+    proc = _batch(jobs_file, out, address)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if results.is_dir() and any(n.endswith(".json") for n in os.listdir(results)):
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    first = {p.name: p.stat() for p in results.glob("*.json")}  # hidden temporaries excluded
+    assert 0 < len(first) < len(jobs), "the kill came too late to test anything"
+    for name in first:  # complete, never partial
+        assert json.loads((results / name).read_text())["job"]["id"] == name[:-5]
+    again = _batch(jobs_file, out, address)
+    _, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err
+    assert f"{len(first)} already done" in err and f"{len(jobs) - len(first)} to run" in err
+    for name, st in first.items():  # not computed again
+        now = (results / name).stat()
+        assert (now.st_ino, now.st_mtime_ns) == (st.st_ino, st.st_mtime_ns)
+    assert len(list(results.glob("*.json"))) == len(jobs)
+    assert not list(results.glob(".icr-*")) and not list(out.glob(".icr-*"))
+    rows = (out / "summary.csv").read_text().splitlines()
+    assert len(rows) == len(jobs) + 1 and all(",ok," in r for r in rows[1:])
+    docs = {json.loads(p.read_text())["job"]["source"]: p for p in results.glob("*.json")}
+    assert json.loads(docs["line 7"].read_text())["regions"] == _serial(jobs[6])

@@ -1,0 +1,261 @@
+"""``icr-opt batch``: JOBS files (JSON Lines and grids), the output folder, resuming (issue 25).
+
+Jobs run in this process (``--processes 1``) unless a test is about the pool: point contacts on
+the RedCup_5k reference model, a few ms each.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import DATA, reference_surface, reference_vectors, requires_reference
+
+from icr_opt.cli import main
+from icr_opt.sweep import job_id, normalise, read_jobs
+
+PATH = str(DATA / "RedCup_5k.obj")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _centers() -> list[int]:
+    return next(v["centers"] for v in reference_vectors() if v["model"] == "RedCup_5k")
+
+
+def _job(**kw: object) -> dict:
+    return {"surface": PATH, "centers": _centers(), "conventions": "icrcpp", "mu": 0.8,
+            "cone_edges": 6, **kw}  # fmt: skip
+
+
+def _write(path: Path, jobs: list) -> Path:
+    path.write_text("".join((j if isinstance(j, str) else json.dumps(j)) + "\n" for j in jobs))
+    return path
+
+
+def _serial(job: dict) -> list[list[int]]:
+    from icr_opt.regions import compute_regions
+
+    kw = {k: job[k] for k in ("mu", "cone_edges", "alpha", "patch_radius", "inclusion") if k in job}
+    res = compute_regions(reference_surface("RedCup_5k"), job["centers"], parallel=False, **kw)
+    return [r.tolist() for r in res.regions]
+
+
+def _batch(capsys, *argv: str) -> tuple[int, str]:
+    rc = main(["batch", *argv])
+    return rc, capsys.readouterr().err
+
+
+def test_job_id_is_stable_and_fills_defaults(tmp_path: Path) -> None:
+    spec = normalise({"surface": "builtin:cup", "centers": [1, 2, 3]}, str(tmp_path))
+    assert spec == {
+        "surface": "builtin:cup", "centers": [1, 2, 3], "alpha": 0.5, "conventions": "paper",
+        "scale": 1.0, "mu": 1.0, "cone_edges": 8, "patch_radius": 0.0, "inclusion": "simple",
+    }  # fmt: skip
+    same = normalise(
+        {"surface": "builtin:cup", "centers": [1, 2, 3], "mu": 1, "patch_radius": 0, "alpha": 0.5},
+        str(tmp_path),
+    )
+    assert job_id(same) == job_id(spec) == "2aebecd32951da91"  # a change here orphans old results
+    other = normalise({"surface": "builtin:cup", "centers": [1, 2, 4]}, str(tmp_path))
+    assert job_id(other) != job_id(spec)
+
+
+def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
+    grid = {
+        "objects": ["builtin:cup", {"surface": "RedCup_5k.obj", "centers": [1, 2, 3, 4]}],
+        "grid": {"patch_radius": [0, 3], "inclusion": ["simple", "exact"]},
+        "mu": 0.9,
+    }
+    (tmp_path / "RedCup_5k.obj").write_text((DATA / "RedCup_5k.obj").read_text())
+    path = tmp_path / "grid.json"
+    path.write_text(json.dumps(grid, indent=2))
+    entries = read_jobs(str(path))
+    got = [(e.spec["surface"], e.spec["patch_radius"], e.spec["inclusion"]) for e in entries]
+    assert got == [
+        ("builtin:cup", 0.0, "simple"), ("builtin:cup", 0.0, "exact"),
+        ("builtin:cup", 3.0, "simple"), ("builtin:cup", 3.0, "exact"),
+        ("RedCup_5k.obj", 0.0, "simple"), ("RedCup_5k.obj", 0.0, "exact"),
+        ("RedCup_5k.obj", 3.0, "simple"), ("RedCup_5k.obj", 3.0, "exact"),
+    ]  # fmt: skip
+    assert all(e.spec["mu"] == 0.9 for e in entries)
+    assert entries[5].source == 'grid job 6 (objects[1], patch_radius=0, inclusion="exact")'
+    assert entries[4].job.surface == str(tmp_path / "RedCup_5k.obj")  # beside the JOBS file
+    assert entries[4].job.name == "RedCup_5k.obj"
+
+
+@pytest.mark.parametrize(
+    ("lines", "needle"),
+    [
+        (['{"surface": "builtin:cup"', "{}"], "JOBS line 1: not valid JSON"),
+        (["", "# a comment", '{"surface": "builtin:cup", "frobnicate": 1}'],
+         "JOBS line 3, field frobnicate: unknown field"),
+        (['{"surface": "builtin:cup"}', '{"surface": "builtin:cup", "mu": -1}'],
+         "JOBS line 2, field mu: must be > 0, not -1"),
+        (['{"surface": "builtin:cup", "cone_edges": 2.5}'], "line 1, field cone_edges: must be an integer"),
+        (['{"surface": "builtin:cup", "inclusion": "exactly"}'], "field inclusion: must be one of"),
+        (['{"surface": "builtin:cup", "alpha": 0.5, "tws_radius": 1}'], "field alpha: give alpha"),
+        (['{"surface": "builtin:mug"}'], "line 1, field surface: unknown built-in object"),
+        (['{"surface": "nowhere.obj", "centers": [1, 2, 3]}'], "field surface: no such mesh file"),
+        (['{"mu": 1}'], "line 1, field surface: is required"),
+        ([json.dumps({"surface": PATH})], "line 1, field centers: is required"),
+        ([json.dumps({"surface": PATH, "centers": 5})], "field centers: must be a non-empty list"),
+        (['{"surface": "builtin:cup", "solver": "nosuch"}'], "line 1, field solver:"),
+        (['{"surface": "builtin:cup"}', '{"surface": "builtin:cup", "mu": 1.0}'],
+         "JOBS line 2: the same job as line 1"),
+        (["[1, 2]"], "line 1: a job is a JSON object"),
+        (["", "  "], "holds no job"),
+        ([json.dumps({"objects": [], "grid": {}})], "JOBS grid, field objects"),
+        ([json.dumps({"objects": ["builtin:cup"], "grid": {"mu": 1}})], "field grid.mu: must be"),
+        ([json.dumps({"objects": ["builtin:cup"], "grid": {"mu": [1, -1]}})],
+         "JOBS grid job 2 (objects[0], mu=-1), field mu"),
+    ],
+)  # fmt: skip
+def test_bad_jobs_exit_2_naming_line_and_field(
+    capsys, tmp_path: Path, lines: list[str], needle: str
+) -> None:
+    jobs = _write(tmp_path / "jobs.jsonl", lines)
+    rc, err = _batch(capsys, str(jobs), "--out", str(tmp_path / "out"), "--processes", "1")
+    assert rc == 2
+    assert err.count("\n") == 1 and err.startswith("icr-opt: error: JOBS"), err
+    assert needle in err
+    assert not (tmp_path / "out").exists()  # checked before any work
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--processes", "0"], "--processes must be >= 1"),
+        (["--retries", "-1"], "--retries must be >= 0"),
+        (["--scheduler", "localhost"], "tcp://HOST:PORT"),
+        (["--processes", "1", "--dask-local", "2"], "not allowed with"),
+    ],
+)
+def test_bad_options_exit_2(capsys, tmp_path: Path, args: list[str], needle: str) -> None:
+    jobs = _write(tmp_path / "jobs.jsonl", [{"surface": "builtin:cup"}])
+    rc, err = _batch(capsys, str(jobs), "--out", str(tmp_path / "out"), *args)
+    assert rc == 2 and needle in err and err.startswith("icr-opt: error:")
+    (tmp_path / "file").write_text("x")
+    rc, err = _batch(capsys, str(jobs), "--out", str(tmp_path / "file"))
+    assert rc == 2 and "is not a folder" in err
+
+
+def _rows(out: Path) -> list[dict]:
+    with open(out / "summary.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@requires_reference
+def test_results_summary_errors_and_resume(capsys, tmp_path: Path) -> None:
+    good = [_job(alpha=0.5), _job(alpha=0.3, inclusion="exact"), _job(alpha=0.4)]
+    no_fc = _job(centers=_centers()[:2])
+    fraction = _job(centers=[_centers()[0] + 0.5, *_centers()[1:]])
+    jobs = _write(tmp_path / "jobs.jsonl", [good[0], no_fc, good[1], fraction, good[2]])
+    out = tmp_path / "out"
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1")
+    assert rc == 1
+    assert "2 of 5 jobs failed" in err.splitlines()[-1]
+    entries = read_jobs(str(jobs))
+    files = sorted(p.name for p in (out / "results").iterdir())
+    assert files == sorted(f"{entries[k].id}.json" for k in (0, 2, 4))
+    for k, job in zip((0, 2, 4), good, strict=True):
+        doc = json.loads((out / "results" / f"{entries[k].id}.json").read_text())
+        assert doc["regions"] == _serial(job)
+        assert doc["job"]["id"] == entries[k].id and doc["job"]["source"] == f"line {k + 1}"
+        assert doc["parameters"]["inclusion"] == job.get("inclusion", "simple")
+        assert doc["object"] == PATH and "mesh" in doc and "warnings" in doc  # regions --json
+    rows = _rows(out)
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok", "failed", "ok"]
+    assert [r["source"] for r in rows] == [f"line {k}" for k in range(1, 6)]
+    assert rows[0]["region_sizes"] == " ".join(str(len(r)) for r in _serial(good[0]))
+    assert rows[1]["error"] == "NotForceClosure" and rows[3]["error"] == "InputError"
+    errors = [json.loads(x) for x in (out / "errors.jsonl").read_text().splitlines()]
+    assert [(e["source"], e["error"]) for e in errors] == [
+        ("line 2", "NotForceClosure"), ("line 4", "InputError"),
+    ]  # fmt: skip
+    assert "never rounded" in errors[1]["message"]
+
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "results").iterdir()}
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1")
+    assert rc == 1 and "3 already done, 2 failed before, 0 to run" in err
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "results").iterdir()} == before
+    assert len(_rows(out)) == 5 and len((out / "errors.jsonl").read_text().splitlines()) == 2
+
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1", "--retry-failed")
+    assert rc == 1 and "2 to run" in err
+    assert len(_rows(out)) == 5 and len((out / "errors.jsonl").read_text().splitlines()) == 2
+
+    # a job fixed in JOBS gets a new id and runs; the removed failure leaves the logs
+    _write(jobs, [good[0], good[1], good[2], _job(alpha=0.6)])
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1", "--quiet")
+    assert rc == 0 and err == ""
+    assert [r["status"] for r in _rows(out)] == ["ok"] * 4
+    assert (out / "errors.jsonl").read_text() == ""
+
+
+@requires_reference
+def test_a_killed_run_is_repaired(capsys, tmp_path: Path) -> None:
+    """What SIGKILL can leave (a temporary file, a cut log line, a result without its row) is
+    cleaned up or rebuilt, and only the missing job runs."""
+    jobs = _write(tmp_path / "jobs.jsonl", [_job(alpha=0.5), _job(alpha=0.4)])
+    out = tmp_path / "out"
+    assert _batch(capsys, str(jobs), "--out", str(out), "--processes", "1")[0] == 0
+    a, b = read_jobs(str(jobs))
+    os.unlink(out / "results" / f"{b.id}.json")
+    (out / "results" / ".icr-abc123.json").write_text('{"regions": [[1, 2')  # a cut write
+    with open(out / "summary.csv", "w") as fh:  # header only, then a cut row
+        fh.write(",".join(_rows_header()) + "\n" + b.id)
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1")
+    assert rc == 0 and "1 already done, 0 failed before, 1 to run" in err
+    assert sorted(os.listdir(out / "results")) == sorted([f"{a.id}.json", f"{b.id}.json"])
+    rows = _rows(out)
+    assert [r["id"] for r in rows] == [a.id, b.id] and all(r["status"] == "ok" for r in rows)
+    assert rows[0]["region_sizes"]  # rebuilt from the result file
+
+
+def _rows_header() -> list[str]:
+    from icr_opt.sweep import SUMMARY_COLUMNS
+
+    return list(SUMMARY_COLUMNS)
+
+
+@requires_reference
+def test_pool_and_a_second_run_on_the_same_folder(capsys, tmp_path: Path) -> None:
+    jobs = _write(tmp_path / "jobs.jsonl", [_job(alpha=a) for a in (0.3, 0.4, 0.5)])
+    out = tmp_path / "out"
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "2")
+    assert rc == 0, err
+    assert "local pool (2 workers)" in err
+    docs = [json.loads(p.read_text()) for p in (out / "results").iterdir()]
+    assert len(docs) == 3 and all(d["job"]["worker"] for d in docs)
+    import fcntl
+
+    fd = os.open(out / ".lock", os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        rc, err = _batch(capsys, str(jobs), "--out", str(out))
+        assert rc == 2 and "in use by another icr-opt batch" in err
+    finally:
+        os.close(fd)
+
+
+def test_batch_help_is_light() -> None:
+    code = (
+        "import contextlib, io, sys\n"
+        "from icr_opt.cli import main\n"
+        "import icr_opt.batch, icr_opt.executors, icr_opt.sweep\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        main(['batch', '--help'])\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "heavy = ('dask', 'distributed', 'numba', 'trimesh', 'cvxpy', 'scipy.spatial')\n"
+        "print([m for m in heavy if m in sys.modules])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"
