@@ -1,28 +1,41 @@
-"""Benchmark: batch throughput of :func:`icr_opt.batch.compute_many`, 1 process vs N (issue 6.6).
+"""Benchmark: batch throughput against workers, local pool and Dask LocalCluster (issues 6, 25).
 
 Twenty force-closure prototype grasps on the RedCup_5k reference model (icrcpp profile, mu 0.8,
 L = 6, alpha 0.5): each is the reference 4-finger grasp with every centre moved by a short
 random walk on the mesh, kept when its centre points are force closure. Every grasp is grown
 with small patches (r = 5 mm, ``simple``; about 70k GWS facets each) by default.
 
-``processes=1`` runs the jobs in this process, one after another, with no pool (the serial
-baseline, warm); ``processes=N`` uses a fresh pool per repeat (forkserver), so its time includes
-starting the workers, sending the jobs and the results. The target is a speedup of at least 1.7
-on 2 cores. Regions are checked identical between the two.
+Each repeat runs the same jobs
 
-    python -m benchmarks.batch                       # 20 grasps, 1 vs 2 processes, 3 repeats
-    python -m benchmarks.batch --grasps 20 --repeats 5 --processes 2 --radius 0.003
+- in a plain serial loop: ``compute_regions`` on a surface loaded beforehand, no batch
+  machinery (the baseline);
+- on the local process pool with 1 and 2 workers, a fresh pool per run (so its time includes
+  starting the workers from the warm forkserver, loading the mesh, sending jobs and results);
+- on a ``distributed.LocalCluster`` of 1 and 2 worker processes, started once per worker count
+  and warmed by one job a worker before the timed runs (a long-lived cluster, as a sweep uses
+  one; its start-up is reported apart).
+
+It reports jobs per second against workers, the speedup of 2 workers over 1 for each executor
+(target >= 1.7 on 2 cores) and the per-job overhead of each 1-worker executor: its time less the
+serial loop's, over the jobs (target <= 5 % of one job), beside the same overhead measured within
+the run (wall time less the jobs' own time), which other load on the machine does not inflate.
+Regions are checked identical everywhere.
+
+    python -m benchmarks.batch                       # 20 grasps, 3 repeats
+    python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ._common import machine
 
@@ -63,70 +76,139 @@ def make_grasps(n: int, seed: int = 0, steps: int = 4) -> list[list[int]]:
     return out
 
 
+def _serial(grasps: list[list[int]], common: dict[str, Any]) -> tuple[float, list, list[float]]:
+    from icr_opt.regions import compute_regions
+    from icr_opt.surface import Surface
+
+    surf = Surface.load(DATA / f"{MODEL}.obj", "icrcpp")
+    regions, each = [], []
+    t = time.perf_counter()
+    for c in grasps:
+        t1 = time.perf_counter()
+        res = compute_regions(surf, c, parallel=False, **common)
+        each.append(time.perf_counter() - t1)
+        regions.append([r.tolist() for r in res.regions])
+    return time.perf_counter() - t, regions, each
+
+
+def _timed(jobs: list[Any], runner: Any) -> tuple[float, list, float]:
+    """Run ``jobs`` on ``runner``: wall time, regions in input order, the jobs' own time."""
+    t = time.perf_counter()
+    res = sorted(runner.run(list(enumerate(jobs)), "raise"), key=lambda r: r.index)
+    dt = time.perf_counter() - t
+    return dt, [[r.tolist() for r in j.regions or []] for j in res], sum(j.seconds for j in res)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--grasps", type=int, default=20)
-    ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--radius", type=float, default=0.005, help="patch radius r (metres)")
     ap.add_argument("--inclusion", default="simple")
+    ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster runs")
     ap.add_argument("--out", default=str(HERE / "results"))
     a = ap.parse_args(argv)
 
-    from icr_opt.batch import compute_many
+    import icr_opt._batch_warmup  # noqa: F401 - the serial loop starts warm, as the workers do
+    from icr_opt.batch import Job
+    from icr_opt.executors import DaskRunner, PoolRunner, local_cluster
 
     grasps = make_grasps(a.grasps)
     path = str(DATA / f"{MODEL}.obj")
-    jobs = [{"surface": path, "centers": c, "conventions": "icrcpp"} for c in grasps]
     common = dict(mu=0.8, cone_edges=6, alpha=0.5, patch_radius=a.radius, inclusion=a.inclusion)
-    times: dict[int, list[float]] = {1: [], a.processes: []}
-    job_wall: dict[int, list[float]] = {1: [], a.processes: []}
-    job_cpu: dict[int, list[float]] = {1: [], a.processes: []}
-    regions: dict[int, list[list[list[int]]]] = {}
-    for rep in range(a.repeats):
-        for procs in (1, a.processes):
-            t = time.perf_counter()
-            res = compute_many(jobs, processes=procs, progress=False, **common)
-            dt = time.perf_counter() - t
-            times[procs].append(dt)
-            job_wall[procs].append(sum(j.seconds for j in res))
-            job_cpu[procs].append(sum(j.cpu_seconds for j in res))
-            regions[procs] = [[r.tolist() for r in j.regions or []] for j in res]
-            print(f"repeat {rep + 1}: {procs} process(es) {dt:.2f} s", file=sys.stderr)
-    same = regions[1] == regions[a.processes]
-    t1 = statistics.median(times[1])
-    tn = statistics.median(times[a.processes])
-    speedup = t1 / tn
-    print(f"\n| processes | median s ({a.repeats} repeats) | grasps/s | speedup |")
-    print("|---:|---:|---:|---:|")
-    print(f"| 1 (in-process) | {t1:.2f} | {a.grasps / t1:.2f} | 1.00 |")
-    print(f"| {a.processes} (pool) | {tn:.2f} | {a.grasps / tn:.2f} | {speedup:.2f} |")
-    cpu1, cpun = statistics.median(job_cpu[1]), statistics.median(job_cpu[a.processes])
-    wall1, walln = statistics.median(job_wall[1]), statistics.median(job_wall[a.processes])
+    jobs = [
+        Job.of({"surface": path, "centers": c, "conventions": "icrcpp"}, common) for c in grasps
+    ]
+    dask = not a.no_dask and importlib.util.find_spec("distributed") is not None
+    runs: list[dict[str, Any]] = []
+    regions: dict[str, list] = {}
+    job_times: list[float] = []
+
+    def note(executor: str, workers: int, rep: int, dt: float, jobs_s: float) -> None:
+        runs.append(dict(executor=executor, workers=workers, repeat=rep, seconds=dt,
+                         jobs_seconds=jobs_s, jobs_per_s=a.grasps / dt))  # fmt: skip
+        print(f"repeat {rep + 1}: {executor} x{workers} {dt:.2f} s", file=sys.stderr)
+
+    _timed(jobs[:1], PoolRunner(1))  # starts the forkserver, which warms up once
+    startup: dict[str, float] = {}
+    clusters: dict[int, Any] = {}
+    try:
+        if dask:
+            for w in (1, 2):
+                t = time.perf_counter()
+                cm = local_cluster(w)
+                client = cm.__enter__()
+                client.wait_for_workers(w)
+                startup[f"dask_{w}"] = time.perf_counter() - t
+                clusters[w] = (cm, client)
+                _timed(jobs[:w], DaskRunner(client))  # warm every worker
+        for rep in range(a.repeats):
+            dt, regions["serial"], each = _serial(grasps, common)
+            job_times += each
+            note("serial", 1, rep, dt, sum(each))
+            for w in (1, 2):  # the default executor; a fresh pool each run, inside the time
+                dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
+                note("pool", w, rep, dt, js)
+            for w, (_, client) in clusters.items():
+                dt, regions[f"dask_{w}"], js = _timed(jobs, DaskRunner(client))
+                note("dask", w, rep, dt, js)
+    finally:
+        for cm, _ in clusters.values():
+            cm.__exit__(None, None, None)
+
+    same = all(r == regions["serial"] for r in regions.values())
+    med = {
+        (e, w): statistics.median(
+            r["seconds"] for r in runs if (r["executor"], r["workers"]) == (e, w)
+        )
+        for e, w in {(r["executor"], r["workers"]) for r in runs}
+    }
+    inside = {
+        (e, w): statistics.median(
+            (r["seconds"] - r["jobs_seconds"]) / a.grasps
+            for r in runs
+            if (r["executor"], r["workers"]) == (e, w)
+        )
+        for e, w in med
+    }
+    job_s = statistics.median(job_times)
+    serial = med[("serial", 1)]
+    print(f"\n| executor | workers | median s ({a.repeats} repeats) | jobs/s | speedup 2 vs 1 |"
+          " overhead ms/job vs serial | overhead ms/job in-run |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    summary: dict[str, Any] = {}
+    for e in ("serial", "pool", "dask"):
+        for w in (1, 2):
+            if (e, w) not in med:
+                continue
+            t = med[(e, w)]
+            sp = med[(e, 1)] / t if w == 2 else None
+            over = (t - serial) / a.grasps * 1e3 if w == 1 and e != "serial" else None
+            own = inside[(e, w)] * 1e3 if w == 1 and e != "serial" else None
+            summary[f"{e}_{w}"] = dict(median_s=t, jobs_per_s=a.grasps / t, speedup=sp,
+                                       overhead_ms=over, overhead_in_run_ms=own)  # fmt: skip
+            cell = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
+            print(f"| {e} | {w} | {t:.2f} | {a.grasps / t:.2f} | {cell(sp, '.2f')} | "
+                  f"{cell(over, '.1f')} | {cell(own, '.1f')} |")  # fmt: skip
     print(
-        f"\nsum over jobs (median of repeats): 1 process {wall1:.2f} s wall / {cpu1:.2f} s CPU; "
-        f"pool {walln:.2f} s wall / {cpun:.2f} s CPU. Jobs whose wall time exceeds their CPU "
-        "time were waiting for a core (other load on the machine)."
-    )
-    print(
-        f"\n{a.grasps} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}; target >= 1.7x on "
-        f"2 cores: {'met' if speedup >= 1.7 else 'NOT met'}; regions identical: {same}"
+        f"\n{a.grasps} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}; median job "
+        f"{job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms); regions identical: "
+        f"{same}; LocalCluster start-up "
+        + ", ".join(f"{k[5:]} worker(s) {v:.1f} s" for k, v in startup.items())
     )
     doc = {
         "benchmark": "batch",
         "model": MODEL,
         "grasps": a.grasps,
         "parameters": common,
-        "processes": a.processes,
         "repeats": a.repeats,
-        "seconds": {str(k): v for k, v in times.items()},
-        "median_s": {"1": t1, str(a.processes): tn},
-        "speedup": speedup,
-        "jobs_wall_s": {"1": job_wall[1], str(a.processes): job_wall[a.processes]},
-        "jobs_cpu_s": {"1": job_cpu[1], str(a.processes): job_cpu[a.processes]},
-        "target": 1.7,
+        "runs": runs,
+        "summary": summary,
+        "median_job_s": job_s,
+        "dask_startup_s": startup,
+        "targets": {"speedup_2_workers": 1.7, "overhead_fraction_of_job": 0.05},
         "regions_identical": same,
         "machine": machine(),
     }

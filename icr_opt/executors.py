@@ -331,6 +331,9 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     import dask
     from distributed import Client, LocalCluster
 
+    for name in list(logging.root.manager.loggerDict):  # the scheduler and nannies run here
+        if name.startswith("distributed"):
+            logging.getLogger(name).setLevel(logging.ERROR)
     with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
