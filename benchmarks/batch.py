@@ -18,8 +18,9 @@ Each repeat runs the same jobs
 It reports jobs per second against workers, the speedup of 2 workers over 1 for each executor
 (target >= 1.7 on 2 cores) and the per-job overhead of each 1-worker executor: its time less the
 serial loop's, over the jobs (target <= 5 % of one job), beside the same overhead measured within
-the run (wall time less the jobs' own time), which other load on the machine does not inflate.
-Regions are checked identical everywhere.
+the run (wall time less the jobs' own time), which other load on the machine does not inflate,
+and that less the pool's start-up (a fresh pool running point-contact jobs, timed apart): the
+cost that stays per job in a long sweep. Regions are checked identical everywhere.
 
     python -m benchmarks.batch                       # 20 grasps, 3 repeats
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
@@ -34,6 +35,7 @@ import os
 import statistics
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -112,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
 
     import icr_opt._batch_warmup  # noqa: F401 - the serial loop starts warm, as the workers do
-    from icr_opt.batch import Job
+    from icr_opt.batch import Job, run_job
     from icr_opt.executors import DaskRunner, PoolRunner, local_cluster
 
     grasps = make_grasps(a.grasps)
@@ -132,7 +134,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"repeat {rep + 1}: {executor} x{workers} {dt:.2f} s", file=sys.stderr)
 
     _timed(jobs[:1], PoolRunner(1))  # starts the forkserver, which warms up once
+    tiny = [replace(j, params={**j.params, "patch_radius": 0.0}) for j in jobs[:2]]
     startup: dict[str, float] = {}
+    pool_start: dict[int, list[float]] = {1: [], 2: []}
     clusters: dict[int, Any] = {}
     try:
         if dask:
@@ -143,12 +147,14 @@ def main(argv: list[str] | None = None) -> int:
                 client.wait_for_workers(w)
                 startup[f"dask_{w}"] = time.perf_counter() - t
                 clusters[w] = (cm, client)
-                _timed(jobs[:w], DaskRunner(client))  # warm every worker
+                client.run(run_job, 0, jobs[0])  # on every worker: loads the mesh, warms up
         for rep in range(a.repeats):
             dt, regions["serial"], each = _serial(grasps, common)
             job_times += each
             note("serial", 1, rep, dt, sum(each))
             for w in (1, 2):  # the default executor; a fresh pool each run, inside the time
+                dt, _, js = _timed(tiny[:w], PoolRunner(w))  # point contacts: about start-up
+                pool_start[w].append(dt - js / w)
                 dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
                 note("pool", w, rep, dt, js)
             for w, (_, client) in clusters.items():
@@ -173,11 +179,14 @@ def main(argv: list[str] | None = None) -> int:
         )
         for e, w in med
     }
+    start = {w: statistics.median(v) for w, v in pool_start.items() if v}
+    steady = {("pool", w): inside[("pool", w)] - start[w] / a.grasps for w in start}
+    steady.update({("dask", w): inside[("dask", w)] for w in clusters})
     job_s = statistics.median(job_times)
     serial = med[("serial", 1)]
     print(f"\n| executor | workers | median s ({a.repeats} repeats) | jobs/s | speedup 2 vs 1 |"
-          " overhead ms/job vs serial | overhead ms/job in-run |")  # fmt: skip
-    print("|---|---:|---:|---:|---:|---:|---:|")
+          " overhead ms/job vs serial | overhead ms/job in-run | same, start-up apart |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     summary: dict[str, Any] = {}
     for e in ("serial", "pool", "dask"):
         for w in (1, 2):
@@ -187,15 +196,19 @@ def main(argv: list[str] | None = None) -> int:
             sp = med[(e, 1)] / t if w == 2 else None
             over = (t - serial) / a.grasps * 1e3 if w == 1 and e != "serial" else None
             own = inside[(e, w)] * 1e3 if w == 1 and e != "serial" else None
+            st = steady[(e, w)] * 1e3 if w == 1 and (e, w) in steady else None
             summary[f"{e}_{w}"] = dict(median_s=t, jobs_per_s=a.grasps / t, speedup=sp,
-                                       overhead_ms=over, overhead_in_run_ms=own)  # fmt: skip
+                                       overhead_ms=over, overhead_in_run_ms=own,
+                                       overhead_steady_ms=st)  # fmt: skip
             cell = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
             print(f"| {e} | {w} | {t:.2f} | {a.grasps / t:.2f} | {cell(sp, '.2f')} | "
-                  f"{cell(over, '.1f')} | {cell(own, '.1f')} |")  # fmt: skip
+                  f"{cell(over, '.1f')} | {cell(own, '.1f')} | {cell(st, '.1f')} |")  # fmt: skip
     print(
         f"\n{a.grasps} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}; median job "
         f"{job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms); regions identical: "
-        f"{same}; LocalCluster start-up "
+        f"{same}; pool start-up (fresh pool, warm forkserver) "
+        + ", ".join(f"{w} worker(s) {v:.2f} s" for w, v in start.items())
+        + "; LocalCluster start-up "
         + ", ".join(f"{k[5:]} worker(s) {v:.1f} s" for k, v in startup.items())
     )
     doc = {
@@ -208,6 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         "summary": summary,
         "median_job_s": job_s,
         "dask_startup_s": startup,
+        "pool_startup_s": start,
         "targets": {"speedup_2_workers": 1.7, "overhead_fraction_of_job": 0.05},
         "regions_identical": same,
         "machine": machine(),

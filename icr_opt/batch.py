@@ -176,7 +176,11 @@ class Job:
 
 
 def _hashable(v: Any) -> Any:
-    return tuple(v) if isinstance(v, list) else v
+    try:
+        hash(v)
+    except TypeError:
+        return repr(v.tolist() if hasattr(v, "tolist") else v)
+    return v
 
 
 @dataclass

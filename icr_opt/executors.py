@@ -161,8 +161,10 @@ class PoolRunner(Runner):
 
         from .batch import SURFACE_CACHE
 
-        firsts = {job.surface_key: job for _, job in reversed(tasks)}
-        preload = list(reversed(firsts.values()))[:SURFACE_CACHE]
+        firsts: dict[Any, Job] = {}
+        for _, job in tasks:
+            firsts.setdefault(job.surface_key, job)
+        preload = list(firsts.values())[:SURFACE_CACHE]
         todo: deque[Task] = deque(tasks)
         suspects: deque[Task] = deque()  # charged once: run alone, so a death is theirs
         charges: Counter[int] = Counter()
@@ -336,7 +338,7 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
             logging.getLogger(name).setLevel(logging.ERROR)
     with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
         cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.ERROR, preload=["icr_opt._batch_warmup"],
         )  # fmt: skip
     try:

@@ -366,8 +366,10 @@ def _locked(folder: str) -> Iterator[None]:
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        except BlockingIOError:
             raise InputError(f"--out {folder} is in use by another icr-opt batch") from None
+        except OSError:  # a file system without locks: run unlocked
+            pass
         yield
     finally:
         os.close(fd)
@@ -489,10 +491,10 @@ class Folder:
                 row = old_rows.get(e.id)
                 if row is None or row.get("status") != "ok":
                     row = self._row_from_result(e)
-                self.rows[e.id] = row
+                self.rows[e.id] = {**row, "source": e.source}  # JOBS may have been reordered
             elif e.id in old_errors:
-                self.failures[e.id] = old_errors[e.id]
-                self.rows[e.id] = _failed_row(e, old_errors[e.id])
+                self.failures[e.id] = {**old_errors[e.id], "source": e.source}
+                self.rows[e.id] = _failed_row(e, self.failures[e.id])
             else:
                 self.rows[e.id] = _base_row(e, "pending")
 

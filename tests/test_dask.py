@@ -60,7 +60,7 @@ def client():
 
     with dask.config.set({"distributed.scheduler.allowed-failures": 3}):
         cluster = LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.ERROR,
         )  # fmt: skip
     c = Client(cluster)

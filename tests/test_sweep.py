@@ -259,3 +259,58 @@ def test_batch_help_is_light() -> None:
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        out.append(int(d))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except OSError:
+        return False
+
+
+@requires_reference
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the workers")
+def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    jobs = _write(tmp_path / "jobs.jsonl",
+                  [_job(alpha=round(0.3 + 0.02 * k, 2), patch_radius=0.002) for k in range(16)])  # fmt: skip
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "icr_opt.cli", "batch", str(jobs), "--out", str(out),
+         "--processes", "2", "--quiet"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    family: set[int] = set()
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        for c in _children(proc.pid):
+            family |= {c, *_children(c)}
+        if (out / "results").is_dir() and any((out / "results").glob("*.json")):
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = list((out / "results").glob("*.json"))
+    assert 0 < len(done) < 16, "the kill came too late to test anything"
+    assert all(json.loads(p.read_text())["regions"] for p in done)
+    assert len(family) >= 3  # the forkserver and two workers
+    deadline = time.monotonic() + 30
+    while any(_alive(p) for p in family) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [p for p in family if _alive(p)]
