@@ -105,9 +105,32 @@ def _context() -> Any:
     return mp.get_context("spawn")
 
 
-def _init_worker(preload: Sequence[Job]) -> None:
-    """Pool initializer: leave Ctrl-C to the parent, warm up, preload the batch's surfaces."""
+def _watch(parent: int, ppid: int) -> None:
+    """End this worker once the process that owns the pool is gone (SIGKILL gives it no time
+    to stop its workers, and a pool worker waiting for work would wait forever)."""
+    import time
+
+    while True:
+        time.sleep(1.0)
+        try:
+            os.kill(parent, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:  # pragma: no cover - pid reused by another user's process
+            os._exit(1)
+        if os.getppid() != ppid:  # our own parent (the forkserver) has gone
+            os._exit(1)
+
+
+def _init_worker(preload: Sequence[Job], parent: int | None = None) -> None:
+    """Pool initializer: leave Ctrl-C to the parent, die with it, warm up, preload the batch's
+    surfaces."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if parent is not None:
+        import threading
+
+        args = (parent, os.getppid())
+        threading.Thread(target=_watch, args=args, name="icr-opt-watch", daemon=True).start()
     import icr_opt._batch_warmup  # noqa: F401 - already done in a forkserver; spawn pays here
 
     from .batch import _surface
@@ -152,7 +175,7 @@ class PoolRunner(Runner):
         self.pools_started += 1
         return ProcessPoolExecutor(
             max_workers=self.workers, mp_context=_context(), initializer=_init_worker,
-            initargs=(preload,),
+            initargs=(preload, os.getpid()),
         )  # fmt: skip
 
     def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
