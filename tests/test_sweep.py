@@ -314,3 +314,11 @@ def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path
     while any(_alive(p) for p in family) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not [p for p in family if _alive(p)]
+
+
+def test_batch_help_has_an_example(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["batch", "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "example" in out and "--dask-local" in out and "--scheduler" in out
