@@ -185,7 +185,9 @@ def _object(v: Any) -> dict[str, Any]:
     return v
 
 
-#: Every field a job may have, with its check (which returns the normalised value).
+#: Every field a job may have, with its check (which returns the normalised value). A new field
+#: (the prototype options of ``icr-opt prototype``, say) is one more entry here and, where it
+#: stands in for ``centers``, a branch of :func:`normalise` and of :func:`icr_opt.batch._compute`.
 FIELDS: dict[str, Any] = {
     "surface": _text,
     "centers": _centers,
