@@ -327,7 +327,7 @@ class DaskRunner(Runner):
                 else:
                     why: BaseException = fut.exception()
                     if type(why).__name__ == "KilledWorker":
-                        why = WorkerLost(f"the workers running this job died ({why})")
+                        why = WorkerLost(f"the workers running this job died (KilledWorker: {why})")
                     if errors == "raise":
                         raise why
                     res = failed(i, job, why)

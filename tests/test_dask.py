@@ -58,7 +58,7 @@ def client():
     import dask
     from distributed import Client, LocalCluster
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 3}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         cluster = LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.ERROR,
@@ -101,6 +101,20 @@ def test_a_worker_killed_mid_batch_still_gives_every_result(client) -> None:
     results.sort(key=lambda r: r.index)
     assert [r.document["regions"] for r in results] == [_serial(j) for j in jobs]
     client.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next tests
+
+
+def test_a_job_that_kills_its_workers_is_recorded_as_lost(client) -> None:
+    from _batch_faults import die_on_poison
+
+    from icr_opt.executors import DaskRunner
+
+    jobs = [Job.of(j, COMMON) for j in _jobs(3, 0.0)]
+    jobs[1] = Job.of({**_jobs(1, 0.0)[0], "name": "poison"}, COMMON)
+    out = sorted(DaskRunner(client, fn=die_on_poison).run(list(enumerate(jobs)), "return"),
+                 key=lambda r: r.index)  # fmt: skip
+    assert [r.ok for r in out] == [True, False, True]
+    assert out[1].error_type == "WorkerLost" and "KilledWorker" in out[1].error
+    client.wait_for_workers(2, timeout=60)
 
 
 def _batch(jobs_file: Path, out: Path, address: str, *extra: str) -> subprocess.Popen:
