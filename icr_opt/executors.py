@@ -349,7 +349,7 @@ def _need_distributed() -> None:
 def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     """A ``distributed.Client`` on a fresh ``LocalCluster`` of ``workers`` processes, one
     thread each, closed on exit. A task is given up after its worker died ``retries + 1``
-    times."""
+    times; each worker is sent one task at a time, so the death counts against that one."""
     _need_distributed()
     import logging
 
@@ -359,7 +359,12 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     for name in list(logging.root.manager.loggerDict):  # the scheduler and nannies run here
         if name.startswith("distributed"):
             logging.getLogger(name).setLevel(logging.ERROR)
-    with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
+    # one task a worker thread at a time: a worker's death then charges only the task it ran
+    config = {
+        "distributed.scheduler.allowed-failures": retries,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
+    with dask.config.set(config):
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.ERROR, preload=["icr_opt._batch_warmup"],

@@ -483,7 +483,8 @@ class Folder:
                         os.unlink(os.path.join(folder, name))
                     except OSError:
                         pass
-        done = {n[:-5] for n in os.listdir(self.results) if n.endswith(".json")}
+        names = os.listdir(self.results)
+        done = {n[:-5] for n in names if n.endswith(".json") and not n.startswith(".")}
         old_rows = _read_summary(self.summary)
         old_errors = {d["id"]: d for d in _read_jsonl(self.errors)}
         self.rows: dict[str, dict[str, Any]] = {}

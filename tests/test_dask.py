@@ -58,7 +58,12 @@ def client():
     import dask
     from distributed import Client, LocalCluster
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+    # a worker holds only the task it runs, so a worker's death is charged to that task alone
+    config = {
+        "distributed.scheduler.allowed-failures": 1,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
+    with dask.config.set(config):
         cluster = LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.ERROR,
@@ -117,6 +122,11 @@ def test_a_job_that_kills_its_workers_is_recorded_as_lost(client) -> None:
     client.wait_for_workers(2, timeout=60)
 
 
+def _results(folder: Path) -> list[Path]:
+    """The result files (pathlib's ``*`` also matches the hidden temporary of a write)."""
+    return [p for p in folder.glob("*.json") if not p.name.startswith(".")]
+
+
 def _batch(jobs_file: Path, out: Path, address: str, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "icr_opt.cli", "batch", str(jobs_file), "--out", str(out),
@@ -135,12 +145,12 @@ def test_resume_after_sigkill_runs_only_the_missing_jobs(client, tmp_path: Path)
     proc = _batch(jobs_file, out, address)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if results.is_dir() and any(n.endswith(".json") for n in os.listdir(results)):
+        if results.is_dir() and _results(results):
             break
         time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    first = {p.name: p.stat() for p in results.glob("*.json")}  # hidden temporaries excluded
+    first = {p.name: p.stat() for p in _results(results)}
     assert 0 < len(first) < len(jobs), "the kill came too late to test anything"
     for name in first:  # complete, never partial
         assert json.loads((results / name).read_text())["job"]["id"] == name[:-5]
@@ -151,9 +161,9 @@ def test_resume_after_sigkill_runs_only_the_missing_jobs(client, tmp_path: Path)
     for name, st in first.items():  # not computed again
         now = (results / name).stat()
         assert (now.st_ino, now.st_mtime_ns) == (st.st_ino, st.st_mtime_ns)
-    assert len(list(results.glob("*.json"))) == len(jobs)
+    assert len(_results(results)) == len(jobs)
     assert not list(results.glob(".icr-*")) and not list(out.glob(".icr-*"))
     rows = (out / "summary.csv").read_text().splitlines()
     assert len(rows) == len(jobs) + 1 and all(",ok," in r for r in rows[1:])
-    docs = {json.loads(p.read_text())["job"]["source"]: p for p in results.glob("*.json")}
+    docs = {json.loads(p.read_text())["job"]["source"]: p for p in _results(results)}
     assert json.loads(docs["line 7"].read_text())["regions"] == _serial(jobs[6])

@@ -261,6 +261,11 @@ def test_batch_help_is_light() -> None:
     assert out.stdout.strip().splitlines()[-1] == "[]"
 
 
+def _results(folder: Path) -> list[Path]:
+    """The result files (pathlib's ``*`` also matches the hidden temporary of a write)."""
+    return [p for p in folder.glob("*.json") if not p.name.startswith(".")]
+
+
 def _children(pid: int) -> list[int]:
     out = []
     for d in os.listdir("/proc"):
@@ -301,12 +306,12 @@ def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path
     while time.monotonic() < deadline and proc.poll() is None:
         for c in _children(proc.pid):
             family |= {c, *_children(c)}
-        if (out / "results").is_dir() and any((out / "results").glob("*.json")):
+        if (out / "results").is_dir() and _results(out / "results"):
             break
         time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    done = list((out / "results").glob("*.json"))
+    done = _results(out / "results")
     assert 0 < len(done) < 16, "the kill came too late to test anything"
     assert all(json.loads(p.read_text())["regions"] for p in done)
     assert len(family) >= 3  # the forkserver and two workers
