@@ -42,12 +42,18 @@ def usable_cpus() -> int:
     return os.cpu_count() or 1
 
 
+#: Whether :func:`bound_to` binds at all. Batch workers (:mod:`icr_opt.batch`, one process a
+#: core) turn it off: bound, every worker would put its patch hull on the same first CPU.
+PIN = True
+
+
 @contextmanager
 def bound_to(k: int) -> Iterator[None]:
     """Bind the calling thread to the ``k``-th CPU it may use (cyclically) for the block, then
-    release it to all of them again; a no-op where the OS has no affinity call or refuses."""
+    release it to all of them again; a no-op where the OS has no affinity call or refuses, or
+    :data:`PIN` is off."""
     cpus: list[int] = []
-    if hasattr(os, "sched_setaffinity"):
+    if PIN and hasattr(os, "sched_setaffinity"):
         try:
             cpus = sorted(os.sched_getaffinity(0))
             os.sched_setaffinity(0, {cpus[k % len(cpus)]})

@@ -302,15 +302,21 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     verify = params.pop("verify", 0) or 0
     seed = params.pop("seed", 0)
     params.setdefault("parallel", False)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        surf = _surface(job)
-        centres = check_centers(job.centers)
-        surf.check_indices(centres)
-        res = compute_regions(surf, centres, object_name=job.name or job.surface, **params)
-        doc = res.to_json()
-        if verify:
-            doc["family"] = res.verify_family(int(verify), seed=seed).as_dict()
+    from . import _threads
+
+    pin, _threads.PIN = _threads.PIN, False  # one worker of many: no CPU of its own to bind to
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            surf = _surface(job)
+            centres = check_centers(job.centers)
+            surf.check_indices(centres)
+            res = compute_regions(surf, centres, object_name=job.name or job.surface, **params)
+            doc = res.to_json()
+            if verify:
+                doc["family"] = res.verify_family(int(verify), seed=seed).as_dict()
+    finally:
+        _threads.PIN = pin
     doc["parameters"]["scale"] = float(job.scale)
     doc["parameters"]["fix_normals"] = bool(job.options.get("fix_normals", False))
     doc["parameters"]["max_facets"] = params.get("max_facets")
