@@ -238,6 +238,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--glb", default=None, metavar="PATH", type=_output("--glb"),
         help="glTF binary with per-vertex finger colours (any glTF viewer) and bitmask '_fingers'",
     )  # fmt: skip
+
+    from .sweep import add_batch_parser  # light: argparse only until the command runs
+
+    add_batch_parser(sub)
     return root
 
 
@@ -582,6 +586,12 @@ def cmd_render(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_batch(a: argparse.Namespace) -> int:
+    from .sweep import cmd_batch as run_batch
+
+    return run_batch(a)
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], Any]] = {
     "quality": cmd_quality,
     "regions": cmd_regions,
@@ -591,6 +601,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], Any]] = {
     "render": cmd_render,
     "prototype": _cli_object.cmd_prototype,
     "inspect": _cli_object.cmd_inspect,
+    "batch": cmd_batch,
 }
 
 

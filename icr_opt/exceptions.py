@@ -20,6 +20,7 @@ __all__ = [
     "NotForceClosure",
     "HullTooLarge",
     "OutputError",
+    "WorkerLost",
 ]
 
 
@@ -77,3 +78,7 @@ class OutputError(ICRError, OSError):
 
     Raised before the work when the path is checked up front (see :mod:`icr_opt._outputs`).
     """
+
+
+class WorkerLost(ICRError):
+    """A batch job's worker process died under it more times than the retries allow."""
