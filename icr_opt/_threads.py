@@ -3,9 +3,8 @@
 Why not a fresh :class:`~concurrent.futures.ThreadPoolExecutor` per call: on Linux the scheduler
 places a woken thread next to the thread that woke it, so right after the single-threaded hull
 both workers often start on the same CPU and share it until the periodic load balancer moves
-one, a scheduler tick later (4 ms here). Measured on the 2-core CI machine, four 9.5 ms
-compiled tasks after a qhull call took 19.4-27 ms (median 27) on fresh or plain pooled
-threads, and 19.3-19.7 ms (median 19.4) when each worker first moves itself onto its own CPU.
+one, a scheduler tick later. Binding each worker to its own CPU for the length of a map
+removes that wait (``benchmarks.perf``; figures in ``docs/performance.md``).
 
 So a map runs on the caller and ``workers - 1`` threads of a persistent pool, and for the
 length of the map participant ``k`` is bound to the ``k``-th CPU the process may use

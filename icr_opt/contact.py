@@ -213,8 +213,8 @@ def compute_patch(
 
 def _csr64(graph: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``graph``'s CSR arrays as the compiled patch kernels read them (int64 indices, float64
-    lengths), cached on the graph object: converting a 6,000-vertex mesh's graph took about
-    40 us per call, half of a patch's set-up. Only for a :class:`~icr_opt.surface.Surface`'s
+    lengths), cached on the graph object, since converting a mesh's graph on every call cost
+    about as much as the rest of a patch's set-up. Only for a :class:`~icr_opt.surface.Surface`'s
     graph (``symmetric=True`` in :func:`patch_lists`), which nothing changes in place."""
     key = (id(graph.indptr), id(graph.indices), id(graph.data), graph.nnz)
     got = graph.__dict__.get("_csr64")

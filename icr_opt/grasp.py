@@ -57,8 +57,8 @@ def surface_wrenches(surface: Surface, model: ContactModel) -> np.ndarray:
     return cache[key]
 
 
-#: ``GWS_I``'s hull overlaps the patch hull only when that is estimated this small (about 0.1 s):
-#: past it ``GWS_I``'s 1-2 ms are under 1 % of the run.
+#: ``GWS_I``'s hull overlaps the patch hull only when that is estimated at most this many facets:
+#: past it ``GWS_I``'s hull is under 1 % of the run (``benchmarks.perf``).
 OVERLAP_MAX_FACETS = 50_000
 
 

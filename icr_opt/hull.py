@@ -25,9 +25,9 @@ __all__ = ["WrenchSpace", "compute_wrench_space", "affine_rank", "linear_rank"]
 
 #: qhull options by default: scipy's for dimension > 4 (``Qx``, exact pre-merges; ``Qt`` is always
 #: on). The ``icrcpp`` convention profile uses ``Q0`` (no pre-merging), as icrcpp does: on the
-#: reference models it gives the very facets of ``Qx`` 15-20 % faster (our own merge of coplanar
-#: facets follows), but on meshes with flat regions, such as the built-in cup, it stops with a
-#: precision error after most of the work.
+#: reference models it gives the very facets of ``Qx``, faster (our own merge of coplanar facets
+#: follows), but on meshes with flat regions, such as the built-in cup, it stops with a precision
+#: error after most of the work.
 QHULL_OPTIONS = "Qx"
 #: Tried in turn (those not already tried) when qhull stops with a precision or topology error:
 #: ``Qx`` (pre-merges), then ``Qx Q12``, which allows the wide merge of QH6271 ("wide merge due
@@ -36,12 +36,11 @@ RETRY_OPTIONS = ("Qx", "Qx Q12")
 #: Wrench sets of at most this many wrenches are hulled by the compiled Quickhull of
 #: :mod:`icr_opt._smallhull` when it can certify its answer, qhull otherwise (and always for
 #: other ``qhull_options`` than these). Its hull is qhull's (the same simplices; equations
-#: within 1e-13), about 2 x faster on point-contact grasps (28 wrenches: 0.5-0.6 ms against
-#: qhull's 1.3-1.4 ms). A refusal costs about a third of qhull's time. Only asked for by
-#: :func:`icr_opt.grasp.grasp_spaces` (``compute_wrench_space(..., small_hull=True)``). Larger
-#: patch grasps gain less (0.5-0.85 x qhull where accepted) and are refused more often (points
-#: within 1e-10 of a facet, flat patches), each refusal then costing 0.3-0.7 x qhull, so they
-#: go to qhull.
+#: within 1e-13), and faster than qhull on point-contact grasps; larger patch grasps gain less
+#: and are refused more often (points within 1e-10 of a facet, flat patches), each refusal
+#: costing part of a qhull run, so they go to qhull (``benchmarks.perf``; figures in
+#: ``docs/performance.md``). Only asked for by :func:`icr_opt.grasp.grasp_spaces`
+#: (``compute_wrench_space(..., small_hull=True)``).
 SMALL_HULL_WRENCHES = 64
 SMALL_HULL_OPTIONS = ("Q0", "Qx")
 #: The certificate's margin, relative to the largest coordinate: every point that is not a
@@ -77,8 +76,8 @@ def surely_full_rank(W: np.ndarray, rel: float = tol.rank_relative) -> bool:
     the eigenvalues of the two 6 x 6 Gram matrices (:func:`icr_opt._hull_kernels.gram_full_rank`):
     ``lambda_min > max(1e-10, (1e3 rel)^2) lambda_max``, so that ``s_min / s_max`` exceeds
     ``rel`` a thousandfold even after the Gram matrices' rounding. False means "ask the SVDs"
-    (a flat or ill-conditioned set, or more than :data:`GRAM_RANK_WRENCHES` wrenches); the two
-    SVDs cost about 60 us on 28 wrenches, this about 10 us."""
+    (a flat or ill-conditioned set, or more than :data:`GRAM_RANK_WRENCHES` wrenches); on small
+    sets this test is several times cheaper than the two SVDs."""
     if not 7 <= len(W) <= GRAM_RANK_WRENCHES:
         return False
     from ._hull_kernels import gram_full_rank

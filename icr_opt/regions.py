@@ -50,26 +50,24 @@ __all__ = [
     "default_solver",
 ]
 
-#: Fingers grow in threads by default when the GWS has at least this many facets. Since the
-#: caller grows fingers itself beside one pool thread (:func:`icr_opt._threads.thread_map`),
-#: threads pay even on point contacts (beer_can r = 0: 5.8 -> 4.5 ms; the built-in cup: 9.0 ms
-#: either way for ``simple``, 11.1 -> 10.0 ms for ``exact``), so there is no lower bound.
+#: Fingers grow in threads by default when the GWS has at least this many facets. The caller
+#: grows fingers itself beside the pool's threads (:func:`icr_opt._threads.thread_map`), so
+#: threads pay even on point contacts and there is no lower bound (``benchmarks.perf``; figures
+#: in ``docs/performance.md``, "The thresholds in the code").
 PARALLEL_FACETS = 0
 
 #: A finger gathers its zones' rows through every vertex's facet list (cache-bound reads, only
 #: its own rows) on hulls up to this many facets, and scans every facet in room order (reads in
-#: sequence) on larger ones. Gathering took the growth (room order and fingers) from 19.2 to
-#: 18.6 ms on beer_can r = 5 (30,146 facets) and from 27.1 to 24.5 ms on RedCup r = 0.005
-#: (70,172), but from 59 to 67 ms on the sphere at r = 5 (113,115), from 101 to 112 ms on
-#: beer_can r = 10 and from 104 to 133 ms on RedCup r = 0.01 (235,383 facets, 13 MB of rows).
+#: sequence) on larger ones, where the rows no longer fit the cache and the sequential scan wins
+#: (``benchmarks.perf`` on the reference cases; figures in ``docs/performance.md``).
 GATHER_FACETS = 80_000
 
 #: On hulls up to this many facets a ``simple`` or certified ``exact`` growth without a
 #: progress callback runs each finger's set-up and growth in one compiled call
-#: (:func:`icr_opt._kernels.grow_once`): the Python set-up of a finger (some fifteen numpy
-#: calls) took 100-120 us, as long as a small finger's whole growth. The room order is then
-#: kept until every finger is done (on larger hulls the last finger to set up frees it, for
-#: the peak memory). An ``exact`` finger with an LP for the solver is grown again the
+#: (:func:`icr_opt._kernels.grow_once`), since on small hulls the Python set-up of a finger (some
+#: fifteen numpy calls) costs as much as its growth (``benchmarks.perf``, point contacts;
+#: ``docs/performance.md``). The room order is then kept until every finger is done (on larger
+#: hulls the last finger to set up frees it, for the peak memory). An ``exact`` finger with an LP for the solver is grown again the
 #: resumable way (none of the point-contact references has one).
 FUSED_FACETS = 16_384
 
@@ -285,7 +283,7 @@ class _FingerGrower:
         self.solver = solver
         self.solver_opts = solver_opts
         self.fallback_solver = fallback_solver
-        # the LP before each Coulomb SOCP (probing the installed backends costs about 0.1 ms)
+        # the LP before each Coulomb SOCP (the installed backends are probed once here, not per LP)
         self.polygon_lp = default_solver("exact") if inclusion == "coulomb" else None
         # the primary's options are its own; the fallback only shares the time limit
         self.fallback_opts = {k: v for k, v in solver_opts.items() if k == "time_limit"}
