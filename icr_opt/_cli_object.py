@@ -84,7 +84,7 @@ def add_task_args(p: argparse.ArgumentParser) -> None:
         "--task", default=None, metavar="FILE",
         help="task wrench space from a JSON or CSV file: wrenches (its convex hull) or A w <= b, "
         "in the result's wrench units (forces as a fraction of the total contact force, torques "
-        "divided by lambda); see the README",
+        "divided by lambda); see docs/cli.md",
     )  # fmt: skip
     p.add_argument(
         "--task-gravity", default=None, metavar="MASS[,DX,DY,DZ]",
