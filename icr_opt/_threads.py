@@ -41,9 +41,26 @@ def usable_cpus() -> int:
     return os.cpu_count() or 1
 
 
-#: Whether :func:`bound_to` binds at all. Batch workers (:mod:`icr_opt.batch`, one process a
-#: core) turn it off: bound, every worker would put its patch hull on the same first CPU.
+#: Whether :func:`bound_to` binds at all (a setting for the whole process).
 PIN = True
+#: How many batch jobs (:mod:`icr_opt.batch`, one worker a core) run inside :func:`unpinned`
+#: now: while any does, :func:`bound_to` binds nothing, or every worker would put its patch
+#: hull on the same first CPU. A count, so that jobs in concurrent threads cannot leave it set.
+_unpinned = 0
+_unpinned_lock = threading.Lock()
+
+
+@contextmanager
+def unpinned() -> Iterator[None]:
+    """Run the block with :func:`bound_to` a no-op (counted: safe in concurrent threads)."""
+    global _unpinned
+    with _unpinned_lock:
+        _unpinned += 1
+    try:
+        yield
+    finally:
+        with _unpinned_lock:
+            _unpinned -= 1
 
 
 @contextmanager
@@ -52,7 +69,7 @@ def bound_to(k: int) -> Iterator[None]:
     release it to all of them again; a no-op where the OS has no affinity call or refuses, or
     :data:`PIN` is off."""
     cpus: list[int] = []
-    if PIN and hasattr(os, "sched_setaffinity"):
+    if PIN and not _unpinned and hasattr(os, "sched_setaffinity"):
         try:
             cpus = sorted(os.sched_getaffinity(0))
             os.sched_setaffinity(0, {cpus[k % len(cpus)]})

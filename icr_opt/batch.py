@@ -306,8 +306,7 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     params.setdefault("parallel", False)
     from . import _threads
 
-    pin, _threads.PIN = _threads.PIN, False  # one worker of many: no CPU of its own to bind to
-    try:
+    with _threads.unpinned():  # one worker of many: no CPU of its own to bind to
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             surf = _surface(job)
@@ -317,8 +316,6 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
             doc = res.to_json()
             if verify:
                 doc["family"] = res.verify_family(int(verify), seed=seed).as_dict()
-    finally:
-        _threads.PIN = pin
     doc["parameters"]["scale"] = float(job.scale)
     doc["parameters"]["fix_normals"] = bool(job.options.get("fix_normals", False))
     doc["parameters"]["max_facets"] = params.get("max_facets")

@@ -148,3 +148,28 @@ def test_the_patch_hull_overlaps_gws_i_only_with_a_force_closure_certificate(mon
     assert grasp._overlap_hulls(one_side, False)  # nothing to refuse first: always overlap
     monkeypatch.setattr(_threads, "usable_cpus", lambda: 1)
     assert not grasp._overlap_hulls(around, True)  # one CPU: nothing to gain
+
+
+def test_unpinned_jobs_in_concurrent_threads_leave_pinning_on() -> None:
+    """Batch jobs turn pinning off while they run; overlapping jobs in threads (a thread-pool
+    executor) must not leave it off for what follows."""
+    both_in = threading.Barrier(2, timeout=10)
+    first_out = threading.Event()
+
+    def job(k: int) -> None:
+        with _threads.unpinned():
+            both_in.wait()
+            if k == 0:
+                first_out.set()
+            else:
+                first_out.wait(10)
+
+    threads = [threading.Thread(target=job, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert _threads._unpinned == 0
+    if hasattr(os, "sched_setaffinity") and len(os.sched_getaffinity(0)) > 1:
+        with _threads.bound_to(0):
+            assert len(os.sched_getaffinity(0)) == 1
