@@ -1,4 +1,4 @@
-"""Many prototype grasps at once, on a process pool or a Dask cluster (issues 6 and 25).
+"""Many prototype grasps at once, on a process pool or a Dask cluster.
 
 Each job is one prototype grasp: a surface spec (a mesh path, ``builtin:NAME`` or ``ycb:NAME``,
 read by :func:`icr_opt.datasets.load_surface`), its centre points and the keyword arguments of

@@ -1,4 +1,4 @@
-"""Where batch jobs run: one interface over this process, the local pool and Dask (issue 25).
+"""Where batch jobs run: one interface over this process, the local pool and Dask.
 
 A runner takes ``(index, job)`` pairs and yields each :class:`~icr_opt.batch.JobResult` as it
 finishes. :func:`runner_for` picks one:

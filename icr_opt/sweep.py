@@ -1,4 +1,4 @@
-"""``icr-opt batch JOBS --out DIR``: a sweep of many jobs, resumable, losing nothing (issue 25).
+"""``icr-opt batch JOBS --out DIR``: a sweep of many jobs, resumable, losing nothing.
 
 JOBS is either
 
