@@ -67,8 +67,9 @@ GATHER_FACETS = 80_000
 #: (:func:`icr_opt._kernels.grow_once`), since on small hulls the Python set-up of a finger (some
 #: fifteen numpy calls) costs as much as its growth (``benchmarks.perf``, point contacts;
 #: ``docs/performance.md``). The room order is then kept until every finger is done (on larger
-#: hulls the last finger to set up frees it, for the peak memory). An ``exact`` finger with an LP for the solver is grown again the
-#: resumable way (none of the point-contact references has one).
+#: hulls the last finger to set up frees it, for the peak memory). An ``exact`` finger with an
+#: LP for the solver is grown again the resumable way (none of the point-contact references has
+#: one).
 FUSED_FACETS = 16_384
 
 #: An empty facet order: :func:`icr_opt._kernels.room_order` sorts the facets itself.
@@ -338,9 +339,10 @@ class _FingerGrower:
 
         A backend that raises comes back as an ``error`` status (``try_solve``), and an
         ``optimal`` whose ``x`` does not meet the problem's constraints (checked from the data)
-        counts as ``rejected``. Without an answer (neither a checked optimal nor infeasible) the problem is retried on the fallback backend
-        when one is named; if that gives no answer either, it counts in ``stats.unsolved`` and
-        as not filled, which can only make the region smaller. ``backend`` replaces the primary
+        counts as ``rejected``. Without an answer (neither a checked optimal nor infeasible) the
+        problem is retried on the fallback backend when one is named; if that gives no answer
+        either, it counts in ``stats.unsolved`` and as not filled, which can only make the region
+        smaller. ``backend`` replaces the primary
         (with only its ``time_limit``): the polygon LP that precedes a Coulomb SOCP. ``first``,
         when given, makes the first attempt instead (the direct DAQP call of
         :meth:`_solve_inclusion`); ``problem`` is still what the fallback gets.
