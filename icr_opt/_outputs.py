@@ -251,6 +251,8 @@ _LOCK = threading.RLock()
 _LIVE: set[str] = set()  # temporary files of writes in progress, in this process
 _CLOSING = False  # set by a signal: no new temporary file may be made
 _SWEPT: set[str] = set()  # folders already cleared of stale temporaries
+_STATE = threading.local()  # ``renaming``: this thread is moving a commit's files into place
+_DEFERRED: list[int] = []  # signals that reached the main thread while it renamed
 
 
 def _temp_name() -> str:
@@ -340,19 +342,33 @@ def remove_live_temporaries() -> None:
 def signal_cleanup(prog: str = "icr-opt") -> Iterator[None]:
     """While the block runs, SIGTERM (and SIGHUP) remove the live temporary files and end the
     process with ``128 + signal``; SIGINT stays a KeyboardInterrupt (the caller then calls
-    :func:`remove_live_temporaries`). Only in the main thread; a no-op elsewhere.
+    :func:`remove_live_temporaries`). Either waits while the main thread renames a commit's
+    files into place (:func:`_one_step`). Only in the main thread; a no-op elsewhere.
     """
     global _CLOSING
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
-    def handler(signum: int, frame: Any) -> None:
+    def terminate(signum: int) -> None:
         remove_live_temporaries()
         with contextlib.suppress(Exception):
             os.write(2, f"{prog}: terminated by signal {signum}\n".encode())
         os._exit(128 + signum)
 
+    def handler(signum: int, frame: Any) -> None:
+        if getattr(_STATE, "renaming", False):  # the main thread is mid-commit: after it
+            _DEFERRED.append(signum)
+            return
+        terminate(signum)
+
+    def interrupt(signum: int, frame: Any) -> None:
+        if getattr(_STATE, "renaming", False):
+            _DEFERRED.append(signum)
+            return
+        raise KeyboardInterrupt
+
+    _STATE.terminate = terminate
     signums = [s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s]
     old = {}
     for s in signums:
@@ -360,6 +376,8 @@ def signal_cleanup(prog: str = "icr-opt") -> Iterator[None]:
             old[s] = signal.signal(s, handler)
         except (ValueError, OSError):
             pass
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not a caller's own
+        old[signal.SIGINT] = signal.signal(signal.SIGINT, interrupt)
     with _LOCK:
         _CLOSING = False
     try:
@@ -370,6 +388,33 @@ def signal_cleanup(prog: str = "icr-opt") -> Iterator[None]:
                 signal.signal(s, h)
         with _LOCK:  # the command is over: later writes (a library caller's) may go ahead
             _CLOSING = False
+        _STATE.terminate = None
+        _DEFERRED.clear()
+
+
+@contextlib.contextmanager
+def _one_step() -> Iterator[None]:
+    """The renames of a commit, as one step that a signal cannot split.
+
+    Another thread's signal cleanup (:func:`remove_live_temporaries`) waits for the lock held
+    here; a signal handled in this thread (the main one) is deferred to the end of the step.
+    A process already closing on a signal renames nothing.
+    """
+    with _LOCK:
+        if _CLOSING:
+            raise KeyboardInterrupt  # the process is ending on a signal
+        _STATE.renaming = True
+        try:
+            yield
+        finally:
+            _STATE.renaming = False
+    if _DEFERRED:
+        signum = _DEFERRED[0]
+        _DEFERRED.clear()
+        terminate = getattr(_STATE, "terminate", None)
+        if signum != signal.SIGINT and terminate is not None:
+            terminate(signum)
+        raise KeyboardInterrupt
 
 
 # -- writing -------------------------------------------------------------------------------
@@ -439,16 +484,17 @@ class _Transaction:
         for target, tmp, _ in self.pending:
             if target.special or target.stdout:
                 _copy_into(tmp, target)
-        for target, tmp, mode in self.pending:
-            if target.special or target.stdout:
-                continue
-            try:
-                if mode is not None:
-                    os.chmod(tmp, mode)
-                os.replace(tmp, target.real)
-            except OSError as exc:
-                raise _fail(target, exc) from None
-            _forget(tmp)
+        with _one_step():
+            for target, tmp, mode in self.pending:
+                if target.special or target.stdout:
+                    continue
+                try:
+                    if mode is not None:
+                        os.chmod(tmp, mode)
+                    os.replace(tmp, target.real)
+                except OSError as exc:
+                    raise _fail(target, exc) from None
+                _forget(tmp)
         self.abort()
 
     def abort(self) -> None:

@@ -507,8 +507,9 @@ class _Warnings:
 
 _WARNINGS = _Warnings()
 
-#: Commands that may run long: computed in a worker thread so that Ctrl-C is answered at once.
-LONG = {"quality", "regions", "demo", "prototype"}
+#: Commands run in a worker thread, the main thread waiting: Ctrl-C is answered at once, and
+#: never raised inside a library that swallows it (trimesh catches BaseException in places).
+LONG = {"quality", "regions", "demo", "prototype", "render", "inspect"}
 
 
 def _run(a: argparse.Namespace) -> int:

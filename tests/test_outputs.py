@@ -112,34 +112,73 @@ def test_sigkill_mid_write_temporaries_go_with_the_next_run(tmp_path: Path) -> N
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_mid_render_leaves_nothing(tmp_path: Path, signum: int) -> None:
-    """``render`` writes in the main thread: a signal there removes its temporaries too, and
-    neither output appears (all or nothing)."""
+    """A signal while ``render`` is inside its transaction removes every temporary file, and
+    neither output appears (all or nothing).
+
+    The PLY target is a FIFO that nobody reads, so the commit blocks on it for good, with the
+    PNG written to its temporary file: the signal is sure to land mid-write, never after.
+    """
     doc = {"object": "builtin:cup", "centers": [11, 113, 531], "regions": [[11], [113], [531]]}
     (tmp_path / "r.json").write_text(json.dumps(doc))
-    out = tmp_path / "out"
+    out, spool = tmp_path / "out", tmp_path / "spool"
     out.mkdir()
+    spool.mkdir()
+    fifo = tmp_path / "cup.ply"
+    os.mkfifo(fifo)
     env = {k: v for k, v in os.environ.items() if k != "ICR_OPT_DEBUG"}
+    env["TMPDIR"] = str(spool)  # where the FIFO's bytes wait for the commit
     proc = subprocess.Popen(
         [sys.executable, "-m", "icr_opt.cli", "render", str(tmp_path / "r.json"),
-         "--png", str(out / "cup.png"), "--ply", str(out / "cup.ply")],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+         "--png", str(out / "cup.png"), "--ply", str(fifo)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
     )  # fmt: skip
-    seen: list[str] = []
     try:
         deadline = time.monotonic() + 120
-        while proc.poll() is None and time.monotonic() < deadline and not seen:
-            seen = temporaries(out)
-            time.sleep(0.002)
-        if seen:
-            proc.send_signal(signum)
+        while proc.poll() is None and time.monotonic() < deadline:
+            if temporaries(out) and temporaries(spool):
+                break
+            time.sleep(0.01)
+        assert temporaries(out) and temporaries(spool), "render never reached its commit"
+        time.sleep(0.2)  # the spooled PLY is complete; the commit now waits on the FIFO
+        assert proc.poll() is None
+        proc.send_signal(signum)
         proc.wait(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert seen, "render ended before its write was caught"
-    assert proc.returncode == (130 if signum == signal.SIGINT else 128 + signum)
+        assert proc.stderr is not None
+        err = proc.stderr.read().decode()
+        proc.stderr.close()
+    assert proc.returncode == (130 if signum == signal.SIGINT else 128 + signum), err
+    assert "internal error" not in err and "Traceback" not in err, err
     assert list(out.iterdir()) == []
+    assert list(spool.iterdir()) == []
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)  # written through, never replaced
+
+
+def test_a_signal_while_the_main_thread_renames_waits_for_the_renames(tmp_path: Path) -> None:
+    """The renames of a commit are one step: a SIGTERM handled meanwhile in the main thread
+    ends the process only after every file of the transaction is in place."""
+    script = f"""
+import os, signal, sys
+from icr_opt import _outputs
+real = os.replace
+def replace(src, dst):  # a signal arrives between the two renames
+    real(src, dst)
+    if dst.endswith("a.txt"):
+        os.kill(os.getpid(), signal.SIGTERM)
+os.replace = replace
+with _outputs.signal_cleanup("t"):
+    with _outputs.transaction():
+        _outputs.write_bytes({str(tmp_path / "a.txt")!r}, b"a")
+        _outputs.write_bytes({str(tmp_path / "b.txt")!r}, b"b")
+sys.exit(3)  # not reached: the deferred SIGTERM ends the process
+"""
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.txt"]
+    assert (tmp_path / "b.txt").read_bytes() == b"b"
 
 
 def test_stale_temporaries_go_only_when_their_process_is_gone(tmp_path: Path) -> None:
