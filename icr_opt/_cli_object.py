@@ -89,7 +89,7 @@ def add_task_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--task-gravity", default=None, metavar="MASS[,DX,DY,DZ]",
         help="task: hold the object against its weight, MASS kg along DX,DY,DZ (mesh frame, "
-        "default 0,0,-1), acting at the centre of mass",
+        "default 0,0,-1), acting at the centre of mass; needs --grip-force",
     )  # fmt: skip
     p.add_argument(
         "--task-disturbance", default=None, metavar="FORCE,TORQUE",
@@ -98,8 +98,9 @@ def add_task_args(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     p.add_argument(
         "--grip-force", type=float, default=None, metavar="NEWTONS",
-        help="with --task-gravity: the total contact force of the fingers, the unit of the "
-        "wrenches' forces (default 10 N)",
+        help="required with --task-gravity: the total contact force the fingers apply, in "
+        "newtons. The result's forces are fractions of it, so it sets how large the weight and "
+        "the disturbances are against the grasp (no default: it is a property of your hand)",
     )  # fmt: skip
 
 
@@ -125,10 +126,11 @@ def add_commands(sub: Any, raw: type[argparse.HelpFormatter]) -> None:
         "default 5%% of the bounding-box diagonal)",
     )  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
-    p.add_argument("--samples", type=int, default=400, metavar="N",
-                   help="global search: random grasps scored (default 400)")  # fmt: skip
-    p.add_argument("--starts", type=int, default=8, metavar="N",
-                   help="global search: how many of the best climb (default 8)")  # fmt: skip
+    p.add_argument("--samples", type=int, default=64, metavar="N",
+                   help="global search: random grasps drawn (default 64)")  # fmt: skip
+    p.add_argument("--starts", type=int, default=64, metavar="N",
+                   help="global search: how many of them, the best by a proxy score, climb "
+                   "(default 64)")  # fmt: skip
     p.add_argument("--mu", type=float, default=1.0, help="friction coefficient (default 1.0)")
     p.add_argument("--cone-edges", type=int, default=8, help="friction cone edges L (default 8)")
     p.add_argument("--soft-mu", type=float, default=None, metavar="MU_T",
@@ -337,12 +339,18 @@ def build_task(a: argparse.Namespace, surf: Any) -> Any:
         force, torque = _numbers(dist, "--task-disturbance", (2,))
         _nonneg("--task-disturbance FORCE", force)
         _nonneg("--task-disturbance TORQUE", torque)
-    if grip is not None and not (math.isfinite(grip) and grip > 0):
+    if not g[0] > 0:
+        raise InputError(f"--task-gravity: the mass must be > 0 kg, got {g[0]}")
+    if not any(direction):
+        raise InputError("--task-gravity: the gravity direction DX,DY,DZ must not be zero")
+    if grip is None:
+        raise InputError(
+            "--task-gravity needs --grip-force NEWTONS, the total contact force the fingers "
+            "apply: the result's forces are fractions of it, so it sets the task's size"
+        )
+    if not (math.isfinite(grip) and grip > 0):
         raise InputError(f"--grip-force must be > 0, got {grip}")
-    task = gravity_task(
-        surf, g[0], direction, grip_force=10.0 if grip is None else grip, force=force,
-        torque=torque,
-    )  # fmt: skip
+    task = gravity_task(surf, g[0], direction, grip_force=grip, force=force, torque=torque)
     a.task_info = {"source": "gravity", **task.describe()}
     return task
 

@@ -5,21 +5,33 @@ The regions of Algorithm 1 grow around a prototype grasp, and the larger the ins
 :func:`prototype` finds one:
 
 - **near hints** (one approximate fingertip position per finger): each is snapped to the nearest
-  vertex with a defined normal, then refined by steepest ascent over edge-neighbours within a
-  geodesic ``window`` of its snapped vertex, as the built-in objects' synthesis does
-  (:func:`icr_opt.objects.synthesize_grasp`, which calls :func:`steepest_ascent` here too);
-- **no hints**: a global search. Many random starts (vertices drawn by surface area) are scored,
-  the best few climb a coarse-to-fine ascent whose moves jump anywhere within a Euclidean step
-  that halves until it reaches the edge length; the two best end points (by the contact model)
-  are polished and the better is reported.
+  vertex with a defined normal, then refined by edge-neighbour ascent within a geodesic
+  ``window`` of its snapped vertex: steepest ascent of the proxy, as the built-in objects'
+  synthesis does (:func:`icr_opt.objects.synthesize_grasp`, which calls :func:`steepest_ascent`
+  here too), then first-improvement ascent of the tilted cone and of the contact model itself;
+- **no hints**: a global search from many random starts (vertices drawn by surface area). Each
+  climbs a coarse-to-fine ascent whose moves jump anywhere within a Euclidean step that halves
+  until it reaches the edge length, then a short edge-neighbour ascent under a finer proxy. The
+  contact model itself then ranks the ends: the best few distinct ones climb further by
+  first-improvement edge-neighbour ascent, and the best of those further still; the best grasp
+  found is reported.
 
-The climb is scored by a *proxy*: the signed inscribed radius of the grasp with 3-edge cones
-(12 wrenches for 4 fingers, hulled by the compiled Quickhull of :mod:`icr_opt._smallhull` in a
-fraction of a millisecond; qhull takes 5-10 ms for the 32 wrenches of 8-edge cones). On random
-4-finger grasps of the icrcpp RedCup its rank correlation with the true ``d_I`` is 0.92. The
-final steps (an edge-neighbour ascent, at most ``polish`` moves) and the reported ``d_I`` use the
-requested contact model itself. See ``benchmarks/prototype.py`` for the search against random
-sampling and exhaustive search.
+Three scores, each for what it is cheap enough to do:
+
+- the *proxy*, for the climbs: the signed inscribed radius with 3-edge cones (12 wrenches for 4
+  fingers, hulled by the compiled Quickhull of :mod:`icr_opt._smallhull` in about 0.1 ms);
+- the *tilted 4-edge cone*, for the end of each climb: its edges lie at four of the model's edge
+  azimuths (all of them for L = 4; every other one for L = 8), so it sees how the polygonal cone
+  is turned on the surface, which decides ``d_I`` on thin objects such as the pencil; its edges
+  alternate between two cone angles 2.5 % apart, so the compiled Quickhull takes it (about 0.3 ms);
+- the *contact model itself*, for the ranking and the last climbs: qhull with joggled input
+  (``QJ``, 1-3 ms for 24-32 wrenches; within 1e-10 of ``d_I`` on force-closure grasps); the
+  reported ``d_I`` is the grasp's exact hull.
+
+Many short climbs beat a few long ones: the local optima come in families (on the pencil, the three
+pairs of opposite hexagon edges, only one of which lines up with the 8-edge cone), and a search
+must reach the best family from some start. ``benchmarks/prototype.py`` measures the search
+against random sampling and exhaustive search.
 
 The score of a grasp that is not force closure is negative (minus the origin's distance outside
 the hull), so an ascent from such a start is pulled towards force closure; a flat wrench set
@@ -161,11 +173,14 @@ def snap_points(surface: Surface, points: Any) -> tuple[np.ndarray, np.ndarray]:
 # -- scores -----------------------------------------------------------------------------------
 
 
-def signed_radius(W: np.ndarray, small: bool = False) -> float:
+def signed_radius(W: np.ndarray, small: bool = False, joggle: bool = False) -> float:
     """Signed inscribed radius of ``conv(W)``, ``W : (m, 6)``: ``d`` when the origin is inside,
     minus its distance outside the nearest facet plane when not, ``-inf`` when flat.
 
     ``small=True`` tries the compiled Quickhull first (sets in general position only).
+    ``joggle=True`` runs qhull with ``QJ`` (the points moved by about 1e-11 of their size, so no
+    facets are merged): about twice as fast on cone wrenches, whose edges are coplanar, and within
+    1e-10 of ``d`` for a force-closure grasp.
     """
     from scipy.spatial import ConvexHull, QhullError
 
@@ -179,7 +194,7 @@ def signed_radius(W: np.ndarray, small: bool = False) -> float:
         if status == OK and len(eq):
             return float(-eq[:, -1].max())
     try:
-        hull = ConvexHull(X, qhull_options=QHULL_OPTIONS)
+        hull = ConvexHull(X, qhull_options="QJ" if joggle else QHULL_OPTIONS)
     except QhullError:  # flat wrench set
         return -np.inf
     return float(-hull.equations[:, -1].max())  # unit normals: b = -offset
@@ -188,9 +203,10 @@ def signed_radius(W: np.ndarray, small: bool = False) -> float:
 class _Scorer:
     """Cached signed radius of a grasp ``centers -> W[centers]``; counts its hulls."""
 
-    def __init__(self, W: np.ndarray, small: bool) -> None:
+    def __init__(self, W: np.ndarray, small: bool, joggle: bool = False) -> None:
         self.W = W
         self.small = small
+        self.joggle = joggle
         self.cache: dict[tuple[int, ...], float] = {}
 
     def __call__(self, c: np.ndarray) -> float:
@@ -200,7 +216,8 @@ class _Scorer:
             if len(set(key)) < len(key):  # two fingers on one vertex: not a grasp of F fingers
                 got = -np.inf
             else:
-                got = signed_radius(self.W[np.asarray(key)].reshape(-1, 6), self.small)
+                W = self.W[np.asarray(key)].reshape(-1, 6)
+                got = signed_radius(W, self.small, self.joggle)
             self.cache[key] = got
         return got
 
@@ -245,6 +262,78 @@ def steepest_ascent(
     return cur, best
 
 
+def first_ascent(
+    score: Score,
+    graph: sp.csr_matrix,
+    start: np.ndarray,
+    rng: np.random.Generator,
+    budget: int,
+    allowed: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
+    """First-improvement ascent of ``score`` over single-finger moves to an edge-neighbour.
+
+    The moves of every finger to an edge-neighbour of its vertex (where ``allowed[f, v]``, when
+    given) are tried in an order drawn from ``rng``; the first that improves the score strictly
+    is made, and the next round starts from there. It stops at a local maximum (no move
+    improves), or once ``budget`` grasps new to ``score``'s cache have been scored.
+
+    Returns
+    -------
+    centers : (F,) int64
+    score : float
+    """
+    cur = np.asarray(start, dtype=np.int64).copy()
+    best = score(cur)
+    cache = getattr(score, "cache", None)
+    spent0 = len(cache) if cache is not None else 0
+    while cache is None or len(cache) - spent0 < budget:
+        moves = []
+        for f in range(len(cur)):
+            nb = graph.indices[graph.indptr[cur[f]] : graph.indptr[cur[f] + 1]]
+            if allowed is not None:
+                nb = nb[allowed[f, nb]]
+            moves += [(f, int(v)) for v in np.sort(nb)]
+        for k in rng.permutation(len(moves)):
+            f, v = moves[k]
+            trial = cur.copy()
+            trial[f] = v
+            q = score(trial)
+            if q > best:
+                best, cur = q, trial
+                break
+        else:
+            break  # a local maximum
+    return cur, best
+
+
+def _tilted_cone_wrenches(surface: Surface, mu: float) -> np.ndarray:
+    """Wrenches of a 4-edge cone whose edges alternate between the friction angles
+    ``a (1 + 0.025)`` and ``a (1 - 0.025)``, ``a = atan(mu)``, at the azimuths of the model's
+    edges ``t_l = -pi + 2 pi l / 4``. An untilted cone's edges are coplanar, which the compiled
+    Quickhull refuses; these are in general position. ``(n, 4, 6)``."""
+    from .contact import normal_rotations
+
+    a = np.arctan(mu) * (1.0 + 0.025 * np.array([1.0, -1.0, 1.0, -1.0]))
+    t = -np.pi + 2.0 * np.pi * np.arange(4) / 4
+    local = np.stack([np.sin(a) * np.cos(t), np.sin(a) * np.sin(t), np.cos(a)], axis=1)
+    forces = np.einsum("nij,lj->nli", normal_rotations(surface.normals), local)
+    torques = np.cross(surface.points[:, None, :], forces) / surface.lam
+    return np.concatenate([forces, torques], axis=2)
+
+
+#: Global search, in the order the steps run (see ``benchmarks/prototype.py``): each climb tries
+#: ``CLIMB_MOVES`` candidates a finger a round and halves its step after ``CLIMB_PATIENCE`` idle
+#: rounds; the tilted-cone ascent of each climb's end scores at most ``REFINE_BUDGET`` new grasps;
+#: then the best ``TRIED_ENDS`` distinct ends (by the contact model) each get ``TRY_BUDGET`` new
+#: grasps of first-improvement ascent with the contact model, and the best ``POLISHED_ENDS`` of
+#: those ``polish`` more.
+CLIMB_MOVES, CLIMB_PATIENCE = 3, 1
+REFINE_BUDGET = 25
+SHORTLIST = 16
+TRIED_ENDS, TRY_BUDGET = 4, 25
+POLISHED_ENDS = 2
+
+
 # -- the search -------------------------------------------------------------------------------
 
 
@@ -267,6 +356,7 @@ def _median_edge(surface: Surface) -> float:
 def _climb(
     score: Score,
     start: np.ndarray,
+    points: np.ndarray,
     pool: np.ndarray,
     tree: Any,
     steps: Sequence[float],
@@ -275,17 +365,21 @@ def _climb(
     patience: int,
 ) -> tuple[np.ndarray, float]:
     """Coarse-to-fine ascent: at each step length, ``moves`` random candidates per finger within
-    that Euclidean distance of its vertex; the best improving candidate of all fingers is taken,
-    and a step length is left after ``patience`` rounds without improvement."""
+    that Euclidean distance of its vertex (``tree`` holds the positions of ``pool``); the best
+    improving candidate of all fingers is taken, and a step length is left after ``patience``
+    rounds without improvement."""
     cur = start.copy()
     best = score(cur)
-    P = tree.data
+    balls: dict[tuple[int, float], list[int]] = {}
     for step in steps:
         idle = 0
         while idle < patience:
             move: tuple[float, int, int] | None = None
             for f in range(len(cur)):
-                near = tree.query_ball_point(P[cur[f]], step)
+                key = (int(cur[f]), step)
+                near = balls.get(key)
+                if near is None:
+                    near = balls[key] = tree.query_ball_point(points[cur[f]], step)
                 if len(near) <= 1:
                     continue
                 pick = rng.choice(len(near), size=min(moves, len(near)), replace=False)
@@ -316,9 +410,9 @@ def prototype(
     soft_mu: float | None = None,
     center_wrench: bool | None = None,
     window: float | None = None,
-    samples: int = 400,
-    starts: int = 8,
-    polish: int = 6,
+    samples: int = 64,
+    starts: int = 64,
+    polish: int = 80,
     max_pool: int = 20_000,
 ) -> PrototypeGrasp:
     """A force-closure prototype grasp with a large ``d_I``, for any mesh.
@@ -342,11 +436,11 @@ def prototype(
         its snapped vertex; default 5 % of the bounding-box diagonal. 0 keeps the snapped
         vertices.
     samples, starts : int
-        Global search: random grasps scored, and how many of the best climb.
+        Global search: random grasps drawn (by area), and how many of them (the best by the
+        proxy) climb.
     polish : int
-        Global search: the two best climbs' ends (by the contact model) each make at most this
-        many final edge-neighbour moves scored with the contact model itself; with ``near``,
-        the one grasp does.
+        Grasps scored by the contact model in the last edge-neighbour ascent: of each of the
+        best ``POLISHED_ENDS`` ends in the global search; of the one grasp with ``near``.
     max_pool : int
         Global search: at most this many vertices (drawn by area) are candidates.
 
@@ -384,8 +478,9 @@ def prototype(
     valid = np.flatnonzero(surface.valid)
     if len(valid) < F:
         raise InputError(f"the mesh has {len(valid)} contact vertices, fewer than {F} fingers")
-    exact = _Scorer(surface_wrenches(surface, model), small=False)
+    exact = _Scorer(surface_wrenches(surface, model), small=False, joggle=True)
     proxy = _Scorer(surface_wrenches(surface, proxy_model), small=True)
+    refine = _Scorer(_tilted_cone_wrenches(surface, mu), small=True)
     diag = float(np.linalg.norm(np.ptp(surface.vertices, axis=0)))
     rng = np.random.default_rng(seed)
     snapped = dist = None
@@ -402,7 +497,8 @@ def prototype(
         reach = csgraph.dijkstra(surface.graph, directed=False, indices=snapped, limit=w)
         allowed = np.isfinite(np.atleast_2d(reach)) & surface.valid[None, :]
         cur, _ = steepest_ascent(proxy, surface.graph, snapped, allowed, max_iter=10_000)
-        cur, _ = steepest_ascent(exact, surface.graph, cur, allowed, max_iter=polish)
+        cur, _ = first_ascent(refine, surface.graph, cur, rng, budget=10_000, allowed=allowed)
+        cur, _ = first_ascent(exact, surface.graph, cur, rng, budget=polish, allowed=allowed)
         method, window_used = "near", w
     else:
         area = _vertex_areas(surface)[valid]
@@ -424,21 +520,35 @@ def prototype(
         while s > 2 * edge and len(steps) < 12:
             steps.append(s)
             s /= 2
-        ends = []
+        ends: dict[tuple[int, ...], tuple[float, np.ndarray]] = {}  # distinct, in order found
         for i in order[:starts]:
-            end, q = _climb(proxy, cand[i], pool, tree, steps, rng, moves=6, patience=2)
-            end, q = steepest_ascent(proxy, surface.graph, end, None, max_iter=10_000)
-            ends.append((q, end))
-        ends.sort(key=lambda e: -e[0])
-        # the contact model itself ranks the climbs' ends and polishes the best two
-        scored = sorted(
-            ((exact(e), i) for i, (_, e) in enumerate(ends)), key=lambda t: (-t[0], t[1])
-        )
-        polished = [
-            steepest_ascent(exact, surface.graph, ends[i][1], None, max_iter=polish)
-            for _, i in scored[:2]
-        ]
-        cur = max(polished, key=lambda t: t[1])[0]
+            end, _ = _climb(
+                proxy,
+                cand[i],
+                surface.vertices,
+                pool,
+                tree,
+                steps,
+                rng,
+                CLIMB_MOVES,
+                CLIMB_PATIENCE,
+            )
+            end, q = first_ascent(refine, surface.graph, end, rng, budget=REFINE_BUDGET)
+            ends.setdefault(tuple(sorted(end.tolist())), (q, end))
+        # the tilted cone shortlists the ends; the contact model ranks them and climbs from the
+        # best few, then again from the best of those
+        found = list(ends.values())
+        short = sorted(range(len(found)), key=lambda k: (-found[k][0], k))[:SHORTLIST]
+        tops = [found[k][1] for k in short]
+        for keep, budget in ((TRIED_ENDS, TRY_BUDGET), (POLISHED_ENDS, polish)):
+            scored = sorted(
+                ((exact(e), k) for k, e in enumerate(tops)), key=lambda t: (-t[0], t[1])
+            )
+            tops = [
+                first_ascent(exact, surface.graph, tops[k], rng, budget=budget)[0]
+                for _, k in scored[:keep]
+            ]
+        cur = max(tops, key=exact)  # the first of equals
         method, window_used = "global", None
     ws = compute_wrench_space(exact.W[cur].reshape(-1, 6))
     return PrototypeGrasp(
@@ -451,7 +561,8 @@ def prototype(
         snap_distances=dist,
         window=window_used,
         seed=seed,
-        evaluations={"proxy": len(proxy.cache), "model": len(exact.cache)},
+        evaluations={"proxy": len(proxy.cache), "refine": len(refine.cache),
+                     "model": len(exact.cache)},
         seconds=time.perf_counter() - t0,
         parameters={
             "mu": float(mu), "cone_edges": int(cone_edges), "soft_mu": soft_mu,

@@ -129,7 +129,7 @@ def gravity_task(
     mass: float,
     direction: object = (0.0, 0.0, -1.0),
     *,
-    grip_force: float = 10.0,
+    grip_force: float,
     force: float = 0.0,
     torque: float = 0.0,
 ) -> GravityTask:
@@ -146,7 +146,10 @@ def gravity_task(
     direction : (3,) float
         Gravity's direction in the mesh frame (normalised), default ``-z``.
     grip_force : float
-        The total contact force the fingers apply, newtons: the unit of the wrenches' forces.
+        The total contact force the fingers apply, newtons; required, since it has no neutral
+        value. The wrenches' forces are fractions of it (every primitive force has length 1),
+        so the weight enters the TWS as ``mass * 9.81 / grip_force`` and a task that fits at
+        20 N may not fit at 5 N.
     force : float
         Bound on the disturbance force, newtons.
     torque : float

@@ -217,6 +217,9 @@ def test_regions_task_gravity(tmp_path: Path) -> None:
         (["--task-gravity", "abc"], "--task-gravity"),
         (["--task-gravity", "1,0,0,0"], "direction"),
         (["--task-gravity", "-1"], "mass"),
+        (["--task-gravity", "0.1"], "needs --grip-force NEWTONS"),
+        (["--task-gravity", "0.1", "--grip-force", "0"], "--grip-force must be > 0"),
+        (["--grip-force", "10"], "--task-gravity"),
         (["--task-disturbance", "1,1"], "--task-gravity"),
         (["--task-gravity", "0.1", "--alpha", "0.5"], "--alpha"),
         (["--task", "missing.json"], "not found"),
@@ -235,3 +238,6 @@ def test_help_mentions_the_new_options() -> None:
         assert opt in out
     assert "--export" in icr("inspect", "--help").stdout
     assert "--near" in icr("prototype", "--help").stdout
+    # the grip force sets the task's scale: required with --task-gravity, never a silent default
+    grip = " ".join(out.rsplit("--grip-force NEWTONS", 1)[1].split())
+    assert grip.startswith("required with --task-gravity") and "no default" in grip

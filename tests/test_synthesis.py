@@ -65,6 +65,40 @@ def test_global_search_force_closure_and_beats_random(capsule) -> None:
     assert g.inscribed_radius >= best
 
 
+@pytest.fixture(scope="module")
+def pencil():
+    from icr_opt.datasets import load_surface
+
+    return load_surface("builtin:pencil")
+
+
+def _best_random(surface, fingers: int, n: int, seed: int) -> float:
+    """The best d_I of ``n`` random force-closure grasps, vertices drawn uniformly."""
+    from icr_opt.contact import ContactModel
+    from icr_opt.grasp import surface_wrenches
+    from icr_opt.synthesis import signed_radius
+
+    W = surface_wrenches(surface, ContactModel(1.0, 8))
+    rng = np.random.default_rng(seed)
+    valid = np.flatnonzero(surface.valid)
+    best, found = 0.0, 0
+    while found < n:
+        d = signed_radius(W[rng.choice(valid, fingers, replace=False)].reshape(-1, 6), joggle=True)
+        if d > 0:
+            best, found = max(best, d), found + 1
+    return best
+
+
+@pytest.mark.parametrize("name, fingers", [("pencil", 3), ("capsule", 4)])
+def test_global_search_at_least_random_sampling(request, name: str, fingers: int) -> None:
+    # the pencil's best grasps lie on one of its three pairs of opposite hexagon edges, the one
+    # lined up with the 8-edge cones; a search that misses it falls below random sampling
+    surface = request.getfixturevalue(name)
+    best = _best_random(surface, fingers, 200, seed=99)
+    for seed in (0, 1):
+        assert icr_opt.prototype(surface, fingers=fingers, seed=seed).inscribed_radius >= best
+
+
 def test_deterministic_by_seed(ball) -> None:
     a = icr_opt.prototype(ball, fingers=3, seed=7, samples=60, starts=1, polish=1)
     b = icr_opt.prototype(ball, fingers=3, seed=7, samples=60, starts=1, polish=1)
@@ -197,9 +231,16 @@ def test_gravity_task_support(ball) -> None:
     assert np.all((members @ A.T).max(axis=0) <= t.support(A) + 1e-12)
     assert json.dumps(t.describe())
     with pytest.raises(InputError):
-        gravity_task(ball, 0.0)
+        gravity_task(ball, 0.0, grip_force=10.0)
     with pytest.raises(InputError):
-        gravity_task(ball, 1.0, (0, 0, 0))
+        gravity_task(ball, 1.0, (0, 0, 0), grip_force=10.0)
+    with pytest.raises(InputError, match="grip force"):
+        gravity_task(ball, 1.0, grip_force=0.0)
+    with pytest.raises(TypeError, match="grip_force"):
+        gravity_task(ball, 1.0)  # type: ignore[call-arg]  # required: no neutral value
+    # the grip force is the task's unit: half the grip, twice the weight against the grasp
+    half = gravity_task(ball, 0.2, (0, 0, -2), grip_force=10.0, force=1.0, torque=30.0)
+    assert np.allclose(half.wrench, 2 * t.wrench) and half.force == pytest.approx(2 * t.force)
 
 
 def test_regions_with_gravity_task(ball) -> None:
