@@ -182,17 +182,18 @@ def signed_radius(W: np.ndarray, small: bool = False, joggle: bool = False) -> f
     facets are merged): about twice as fast on cone wrenches, whose edges are coplanar, and within
     1e-10 of ``d`` for a force-closure grasp.
     """
-    from scipy.spatial import ConvexHull, QhullError
-
-    from .hull import QHULL_OPTIONS, SMALL_HULL_EPS
-
     X = np.ascontiguousarray(W, dtype=np.float64)
     if small:
         from ._smallhull import OK, small_hull
+        from .hull import SMALL_HULL_EPS
 
         status, _, eq = small_hull(X, SMALL_HULL_EPS, 64 * len(X) + 256)
         if status == OK and len(eq):
             return float(-eq[:, -1].max())
+    from scipy.spatial import ConvexHull, QhullError
+
+    from .hull import QHULL_OPTIONS
+
     try:
         hull = ConvexHull(X, qhull_options="QJ" if joggle else QHULL_OPTIONS)
     except QhullError:  # flat wrench set
@@ -210,13 +211,13 @@ class _Scorer:
         self.cache: dict[tuple[int, ...], float] = {}
 
     def __call__(self, c: np.ndarray) -> float:
-        key = tuple(int(x) for x in c)
+        key = tuple(np.asarray(c, dtype=np.int64).tolist())
         got = self.cache.get(key)
         if got is None:
             if len(set(key)) < len(key):  # two fingers on one vertex: not a grasp of F fingers
                 got = -np.inf
             else:
-                W = self.W[np.asarray(key)].reshape(-1, 6)
+                W = self.W[list(key)].reshape(-1, 6)
                 got = signed_radius(W, self.small, self.joggle)
             self.cache[key] = got
         return got
