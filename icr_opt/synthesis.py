@@ -325,9 +325,9 @@ def _tilted_cone_wrenches(surface: Surface, mu: float) -> np.ndarray:
 #: Global search, in the order the steps run (see ``benchmarks/prototype.py``): each climb tries
 #: ``CLIMB_MOVES`` candidates a finger a round and halves its step after ``CLIMB_PATIENCE`` idle
 #: rounds; the tilted-cone ascent of each climb's end scores at most ``REFINE_BUDGET`` new grasps;
-#: then the best ``TRIED_ENDS`` distinct ends (by the contact model) each get ``TRY_BUDGET`` new
-#: grasps of first-improvement ascent with the contact model, and the best ``POLISHED_ENDS`` of
-#: those ``polish`` more.
+#: the best ``SHORTLIST`` distinct ends by the tilted cone are ranked by the contact model, whose
+#: first-improvement ascent then scores ``TRY_BUDGET`` new grasps from each of the best
+#: ``TRIED_ENDS``, and ``polish`` more from each of the best ``POLISHED_ENDS`` of those.
 CLIMB_MOVES, CLIMB_PATIENCE = 3, 1
 REFINE_BUDGET = 25
 SHORTLIST = 16
