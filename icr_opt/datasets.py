@@ -138,5 +138,39 @@ def load_surface(
     ``fix_normals=True`` repairs inconsistent or inverted face winding with trimesh before the
     normals are computed; without it such a mesh gives a :class:`~icr_opt.surface.WindingWarning`.
     """
+    if not (largest_component or fix_normals):
+        surf = _plain_obj_surface(spec, conventions, scale)
+        if surf is not None:
+            return surf
     mesh, name = load_object(spec, largest_component, fix_normals=fix_normals)
     return Surface.from_mesh(mesh, conventions, scale=scale, name=name)
+
+
+def _plain_obj_surface(spec: Any, conventions: Conventions | str, scale: Any) -> Surface | None:
+    """The surface of a plain OBJ file (:mod:`icr_opt._plain_obj`) read without trimesh, where
+    the conventions need nothing of it (file normals, a given or zero origin); else None, and
+    :func:`load_surface` loads it through trimesh. Bad options are left to that path too, so
+    that either way the same error comes first."""
+    from ._plain_obj import read_plain_obj
+    from .surface import _check_arrays, _DeferredMesh, _mesh_file_type, _surface_options
+
+    if isinstance(spec, os.PathLike):
+        spec = os.fspath(spec)
+    if not isinstance(spec, str) or spec.startswith(("builtin:", "ycb:")):
+        return None
+    try:
+        conv, factor = _surface_options(conventions, scale)
+    except InputError:
+        return None
+    if conv.normals != "file" or not (isinstance(conv.origin, tuple) or conv.origin == "zero"):
+        return None
+    if _mesh_file_type(spec) != "obj":
+        return None
+    plain = read_plain_obj(spec)
+    if plain is None:
+        return None
+    _check_arrays(plain.vertices, plain.faces, spec)
+    mesh = _DeferredMesh(spec, plain.vertices, plain.faces)
+    return Surface._from_arrays(
+        plain.vertices, plain.faces, conv, factor, spec, mesh, lambda: plain.normals
+    )

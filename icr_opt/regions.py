@@ -819,7 +819,7 @@ def _mesh_section(surface: Surface) -> dict[str, Any]:
     file's (the loaded -> file map of :func:`icr_opt.surface.load_mesh`), else nothing."""
     from .surface import FILE_INDEX_KEY
 
-    meta = getattr(surface.mesh, "metadata", None) or {}
+    meta = surface._mesh_metadata() if isinstance(surface, Surface) else {}
     index = meta.get(FILE_INDEX_KEY)
     if index is None:
         return {}

@@ -239,8 +239,11 @@ def check_mesh(mesh: Any, name: str = "mesh") -> None:
 
     if not isinstance(mesh, trimesh.Trimesh):
         raise MeshError(f"expected a trimesh.Trimesh, got {type(mesh).__name__}")
-    V = np.asarray(mesh.vertices)
-    F = np.asarray(mesh.faces)
+    _check_arrays(np.asarray(mesh.vertices), np.asarray(mesh.faces), name)
+
+
+def _check_arrays(V: np.ndarray, F: np.ndarray, name: str) -> None:
+    """:func:`check_mesh` on a mesh's vertex and face arrays."""
     if len(V) == 0 or len(F) == 0:
         raise MeshError(
             f"{name}: the mesh is empty ({len(V)} vertices, {len(F)} faces): an empty, "
@@ -412,50 +415,53 @@ def _volume_and_center(mesh: Any) -> tuple[float, np.ndarray]:
     return volume, center
 
 
-def _warn_degenerate(name: str, info: dict[str, int], face_normals: bool) -> None:
-    """One warning per kind of degeneracy that changes what the user gets."""
+def _warn_degenerate(
+    name: str, info: dict[str, int], face_normals: bool, stacklevel: int = 3
+) -> None:
+    """One warning per kind of degeneracy that changes what the user gets (``stacklevel`` as
+    :func:`warnings.warn`'s, counted from this function)."""
     hint = "pass fix_normals=True (icr-opt: --fix-normals) to repair the winding"
     if info["zero_area_faces"]:
         warnings.warn(
             f"{name}: {info['zero_area_faces']} faces have zero area and give no normal "
             "(excluded from the vertex normals)",
             MeshWarning,
-            stacklevel=3,
+            stacklevel=stacklevel,
         )
     if info["duplicate_vertices"]:
         warnings.warn(
             f"{name}: {info['duplicate_vertices']} vertices coincide with another vertex; mesh "
             "edges do not join the copies, so patches and regions do not cross between them",
             MeshWarning,
-            stacklevel=3,
+            stacklevel=stacklevel,
         )
     if info["non_manifold_edges"]:
         warnings.warn(
             f"{name}: {info['non_manifold_edges']} edges are shared by more than two faces "
             "(non-manifold)",
             MeshWarning,
-            stacklevel=3,
+            stacklevel=stacklevel,
         )
     if info["components"] > 1:
         warnings.warn(
             f"{name}: the mesh has {info['components']} connected components; patches and "
             "regions stay in the component of their centre",
             MeshWarning,
-            stacklevel=3,
+            stacklevel=stacklevel,
         )
     if face_normals and info["inconsistent_edges"]:
         warnings.warn(
             f"{name}: inconsistent face winding ({info['inconsistent_edges']} edges joined by "
             f"faces wound alike), so some face normals point the wrong way; {hint}",
             WindingWarning,
-            stacklevel=3,
+            stacklevel=stacklevel,
         )
     if face_normals and info["inverted_components"]:
         warnings.warn(
             f"{name}: {info['inverted_components']} closed component(s) are wound inward "
             f"(negative volume), so their inward normals would point outward; {hint}",
             WindingWarning,
-            stacklevel=3,
+            stacklevel=stacklevel,
         )
 
 
@@ -533,6 +539,49 @@ def _graph_of(vertices: np.ndarray, keys: np.ndarray) -> sp.csr_matrix:
     return sp.csr_matrix((np.concatenate([w, w]), (rows, cols)), shape=(n, n))
 
 
+def _surface_options(conventions: Conventions | str, scale: Any) -> tuple[Conventions, float]:
+    """The conventions and the scale of :meth:`Surface.from_mesh`, checked."""
+    if isinstance(conventions, str):
+        conventions = Conventions.from_profile(conventions)
+    if not isinstance(conventions, Conventions):
+        raise InputError(
+            f"conventions must be a profile name or Conventions, not {type(conventions).__name__}"
+        )
+    try:
+        scale = float(scale)
+    except (TypeError, ValueError):
+        raise InputError(f"scale must be a positive number, not {scale!r}") from None
+    if not (np.isfinite(scale) and scale > 0):
+        raise InputError(f"scale must be a positive number, not {scale}")
+    return conventions, scale
+
+
+class _DeferredMesh:
+    """The ``trimesh.Trimesh`` of a mesh file that was read without trimesh
+    (:mod:`icr_opt._plain_obj`), loaded by :func:`load_mesh` on first use of
+    :attr:`Surface.mesh`; ``vertices`` (before the scale) and ``faces`` are what was read."""
+
+    def __init__(self, path: str, vertices: np.ndarray, faces: np.ndarray) -> None:
+        self.path, self.vertices, self.faces = path, vertices, faces
+
+    def load(self) -> Any:
+        mesh = load_mesh(self.path)
+        V, F = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+        if not (
+            V.shape == self.vertices.shape
+            and F.shape == self.faces.shape
+            and np.array_equal(V, self.vertices)
+            and np.array_equal(F, self.faces)
+        ):
+            raise MeshError(f"{self.path} changed after it was read")
+        return mesh
+
+
+def _realised(mesh: Any) -> Any:
+    """``mesh``, a :class:`_DeferredMesh` loaded."""
+    return mesh.load() if isinstance(mesh, _DeferredMesh) else mesh
+
+
 @dataclass
 class Surface:
     """A discretised object surface with the contract's conventions applied.
@@ -590,25 +639,32 @@ class Surface:
         InputError
             A bad ``scale`` or ``conventions``.
         """
-        import trimesh
-
-        if isinstance(conventions, str):
-            conventions = Conventions.from_profile(conventions)
-        if not isinstance(conventions, Conventions):
-            raise InputError(
-                f"conventions must be a profile name or Conventions, not {type(conventions).__name__}"
-            )
-        try:
-            scale = float(scale)
-        except (TypeError, ValueError):
-            raise InputError(f"scale must be a positive number, not {scale!r}") from None
-        if not (np.isfinite(scale) and scale > 0):
-            raise InputError(f"scale must be a positive number, not {scale}")
+        conventions, scale = _surface_options(conventions, scale)
         check_mesh(mesh, name)
         if fix_normals:
             mesh = repair_normals(mesh.copy())
         V = np.asarray(mesh.vertices, dtype=float)
         F = np.asarray(mesh.faces, dtype=np.int64)
+        return cls._from_arrays(
+            V, F, conventions, scale, name, mesh, lambda: _stored_vertex_normals(mesh)
+        )
+
+    @classmethod
+    def _from_arrays(
+        cls,
+        V: np.ndarray,
+        F: np.ndarray,
+        conventions: Conventions,
+        scale: float,
+        name: str,
+        mesh: Any,
+        stored_normals: Any,
+        stacklevel: int = 3,
+    ) -> Surface:
+        """:meth:`from_mesh` after its checks: ``V`` (n, 3) float and ``F`` (m, 3) int64 are the
+        checked mesh's arrays before the scale, ``stored_normals()`` the normals its file stores
+        (or None). ``mesh`` is the ``trimesh.Trimesh``, or a :class:`_DeferredMesh` where the
+        conventions need nothing of trimesh (file normals and a given or zero origin)."""
         V = V * float(scale)
         _check_coordinates(V, name, scale)
         big = len(F) >= _PROGRESS_FACES
@@ -617,10 +673,10 @@ class Surface:
         edges = _edge_table(F, len(V))
         graph = _graph_of(V, edges.keys)
         info, watertight = _inspect(V, F, graph, edges)
-        _warn_degenerate(name, info, conventions.normals == "faces")
+        _warn_degenerate(name, info, conventions.normals == "faces", stacklevel + 1)
 
         if conventions.normals == "file":
-            N = _stored_vertex_normals(mesh)
+            N = stored_normals()
             if N is None:
                 raise MeshError(
                     f"{name}: normals='file' but the mesh stores no vertex normals "
@@ -628,6 +684,9 @@ class Surface:
                 )
             N = N.copy()
         else:
+            import trimesh
+
+            mesh = _realised(mesh)
             with np.errstate(all="ignore"):
                 N = -trimesh.geometry.weighted_vertex_normals(
                     len(V), F, mesh.face_normals, mesh.face_angles
@@ -641,7 +700,7 @@ class Surface:
             warnings.warn(
                 f"{name}: {n_bad} vertices have undefined normals and are excluded as contacts",
                 UndefinedNormalsWarning,
-                stacklevel=2,
+                stacklevel=stacklevel,
             )
         if not valid.any():
             raise MeshError(f"{name}: no vertex has a defined normal, so none can be a contact")
@@ -652,6 +711,7 @@ class Surface:
             origin = np.zeros(3)
         else:
             # centre of mass needs a closed mesh with a volume; a flat one has none
+            mesh = _realised(mesh)
             volume, center = _volume_and_center(mesh) if watertight else (0.0, None)
             solid = abs(volume) > 0
             origin = np.asarray(center if solid else mesh.centroid, dtype=float) * scale
@@ -687,6 +747,14 @@ class Surface:
     @property
     def n_vertices(self) -> int:
         return len(self.vertices)
+
+    def _mesh_metadata(self) -> dict[str, Any]:
+        """``mesh.metadata``, without loading a deferred mesh (a plain OBJ file's reading keeps
+        the file's numbering and stores its normals in :attr:`normals`: nothing to say)."""
+        mesh = self.__dict__.get("_mesh")
+        if mesh is None or isinstance(mesh, _DeferredMesh):
+            return {}
+        return dict(getattr(mesh, "metadata", None) or {})
 
     @cached_property
     def points(self) -> np.ndarray:
@@ -732,6 +800,24 @@ class Surface:
             undefined = arr[~self.valid[arr]]
             raise InputError(f"{what} vertex {int(undefined[0])} has an undefined normal")
         return arr
+
+
+def _get_mesh(self: Surface) -> Any:
+    mesh = self.__dict__.get("_mesh")
+    if isinstance(mesh, _DeferredMesh):
+        mesh = self.__dict__["_mesh"] = mesh.load()
+    return mesh
+
+
+def _set_mesh(self: Surface, mesh: Any) -> None:
+    self.__dict__["_mesh"] = mesh
+
+
+# ``Surface.mesh``: the ``trimesh.Trimesh``, loaded on first use where the surface was read
+# without trimesh (a property over the dataclass field, which stays the constructor's argument)
+Surface.mesh = property(  # type: ignore[assignment,method-assign]
+    _get_mesh, _set_mesh, doc="The ``trimesh.Trimesh`` (or None)."
+)
 
 
 def _short(x: Any, n: int = 60) -> str:
