@@ -108,7 +108,9 @@ def main(argv: list[str] | None = None) -> int:
         root = Path(tmp)
         site = _cold_package(root)
         (root / "cwd").mkdir()
-        base = {k: v for k, v in os.environ.items() if k not in ("PYTHONPYCACHEPREFIX",)}
+        # warm runs write and reuse bytecode as a user's would (cold ones run with -B)
+        drop = ("PYTHONPYCACHEPREFIX", "PYTHONDONTWRITEBYTECODE")
+        base = {k: v for k, v in os.environ.items() if k not in drop}
         for n_case, (label, kind, what, target) in enumerate(CASES):
             runs = a.demo_runs if label == "icr-opt demo" else a.runs
             times: dict[str, list[float]] = {"warm": [], "cold": []}

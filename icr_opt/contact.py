@@ -9,7 +9,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse import csgraph
 
 from .exceptions import InputError
 from .tolerances import tol
@@ -263,6 +262,8 @@ def patch_lists(
         gptr, gidx, glen = _csr64(graph)
         ptr, idx = edge_patches(gptr, gidx, glen, seeds, float(r * (1.0 + tol.patch_relative)))
     elif metric == "edge":
+        from scipy.sparse import csgraph
+
         limit = r * (1.0 + tol.patch_relative)
         rows: list[np.ndarray] = []
         for start in range(0, len(seeds), chunk):

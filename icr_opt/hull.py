@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import ConvexHull, QhullError
 
 from ._sparse import csr
 from .exceptions import InputError
@@ -276,6 +275,9 @@ def compute_wrench_space(
     if simplicial is not None:
         simp, eq = simplicial
     else:
+        # scipy.spatial only here: a certified small hull (point contacts) needs none of it
+        from scipy.spatial import ConvexHull, QhullError
+
         hull = None
         for options in dict.fromkeys((qhull_options, *RETRY_OPTIONS)):
             try:

@@ -348,15 +348,46 @@ def _edge_table(faces: np.ndarray, n: int) -> _Edges:
     return _Edges(ks[start], count, forward, watertight)
 
 
+#: Meshes with at most this many edges are labelled by :func:`_components` (numpy) rather than
+#: ``scipy.sparse.csgraph``, whose import (through ``scipy.sparse.linalg`` and ``scipy.linalg``)
+#: costs more than the difference up to about this size (``benchmarks.startup``; figures in
+#: ``docs/performance.md``).
+_NUMPY_COMPONENTS_EDGES = 500_000
+
+
+def _components(n: int, keys: np.ndarray) -> tuple[int, np.ndarray]:
+    """``scipy.sparse.csgraph.connected_components`` of the undirected graph on ``n`` vertices
+    with the edge keys ``keys`` (``min * n + max``, :class:`_Edges`): the number of components
+    and each vertex's label, components numbered by their smallest vertex, as csgraph numbers
+    them. Each root (a vertex that is its own parent; parents are never larger than their
+    vertex) takes the smallest root across each edge, then every vertex jumps to its root,
+    until no edge joins two roots."""
+    a, b = keys // n, keys % n
+    parent = np.arange(n)
+    while True:
+        pa, pb = parent[a], parent[b]
+        cross = pa != pb
+        if not cross.any():
+            break
+        pa, pb = pa[cross], pb[cross]
+        np.minimum.at(parent, np.maximum(pa, pb), np.minimum(pa, pb))
+        while True:
+            up = parent[parent]
+            if np.array_equal(up, parent):
+                break
+            parent = up
+    roots = parent == np.arange(n)
+    return int(roots.sum()), np.cumsum(roots)[parent] - 1
+
+
 def _inspect(
     vertices: np.ndarray,
     faces: np.ndarray,
     graph: sp.csr_matrix,
     edges: _Edges | None = None,
 ) -> tuple[dict[str, int], bool]:
-    """:func:`inspect_mesh`, and whether the mesh is watertight (see :class:`_Edges`)."""
-    from scipy.sparse import csgraph
-
+    """:func:`inspect_mesh`, and whether the mesh is watertight (see :class:`_Edges`). Given
+    ``edges``, ``graph`` must be the graph of their keys (:func:`_graph_of`)."""
     V, F = vertices, faces
     n = len(V)
     tri = V[F]
@@ -371,7 +402,12 @@ def _inspect(
     count, forward, watertight = e.count, e.forward, e.watertight
     inconsistent = (count == 2) & ((forward == 0) | (forward == 2))
 
-    n_comp, label = csgraph.connected_components(graph, directed=False)
+    if edges is not None and len(edges.keys) <= _NUMPY_COMPONENTS_EDGES:
+        n_comp, label = _components(n, edges.keys)
+    else:
+        from scipy.sparse import csgraph
+
+        n_comp, label = csgraph.connected_components(graph, directed=False)
     n_isolated = int((~used).sum())
     inverted = 0
     if count.size and np.all(count == 2) and not inconsistent.any():
