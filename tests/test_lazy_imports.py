@@ -1,7 +1,8 @@
 """A point-contact ``icr-opt regions`` run on a plain OBJ file with the ``icrcpp`` conventions
 imports none of the libraries it does not use: the mesh is read without trimesh
-(:mod:`icr_opt._plain_obj`), the ``simple`` inclusion test needs no LP solver, and nothing is
-drawn. Checked in a fresh interpreter; ``python -m benchmarks.startup`` measures the time.
+(:mod:`icr_opt._plain_obj`) and its components labelled without ``scipy.sparse.csgraph``, the
+hull is the compiled small hull (no qhull, so no ``scipy.spatial``), the ``simple`` inclusion
+test needs no LP solver, and nothing is drawn. Checked in a fresh interpreter; ``python -m benchmarks.startup`` measures the time.
 """
 
 from __future__ import annotations
@@ -14,8 +15,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "icrcpp"
 
-#: Not loaded by the run (scipy.spatial, for qhull, and scipy.sparse are).
-UNUSED = ("trimesh", "networkx", "scipy.optimize", "cvxpy", "matplotlib", "clarabel", "highspy")
+#: Not loaded by the run (numpy, scipy.sparse and scipy.linalg, whose BLAS and LAPACK the
+#: compiled kernels call, are).
+UNUSED = (
+    "trimesh", "networkx", "scipy.spatial", "scipy.sparse.csgraph", "scipy.optimize", "cvxpy",
+    "matplotlib", "clarabel", "highspy",
+)  # fmt: skip
 
 
 def test_point_contact_regions_run_imports_no_unused_library(tmp_path: Path) -> None:
