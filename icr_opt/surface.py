@@ -637,6 +637,9 @@ class Surface:
         Torque scale ``lambda = max_s ||p_s||`` (eq. 4).
     diagnostics : dict
         What :func:`inspect_mesh` found degenerate, and ``undefined_normals``.
+    mesh : trimesh.Trimesh or None
+        The mesh as loaded (before ``scale``). A plain OBJ file read without trimesh (by
+        :func:`icr_opt.datasets.load_surface`) gets it from :func:`load_mesh` on first use.
     """
 
     vertices: np.ndarray
