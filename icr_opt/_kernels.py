@@ -19,6 +19,7 @@ once, in ``icr_opt/_zone_table.pxd``. No kernel module imports a module that imp
 
 from __future__ import annotations
 
+from . import _lapack  # noqa: F401  (first: scipy's BLAS and LAPACK, see icr_opt._lapack)
 from ._growth_kernels import (
     DONE,
     LEAD_ROWS,

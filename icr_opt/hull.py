@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from . import _lapack  # noqa: F401  (the kernels' BLAS and LAPACK, see icr_opt._lapack)
 from ._sparse import csr
 from .exceptions import InputError
 from .tolerances import tol
