@@ -44,6 +44,10 @@ class PlainObj:
     normals: np.ndarray | None
 
 
+#: The rest of each ``v``, ``vn`` and ``f`` line (searched in the file after a newline).
+_V = re.compile(rb"\nv ([^\n]*)")
+_VN = re.compile(rb"\nvn ([^\n]*)")
+_F = re.compile(rb"\nf ([^\n]*)")
 #: Blocks of lines (each ended by a newline) with three tokens: coordinates, vertex indices,
 #: or ``a//a`` corners.
 _THREE = re.compile(rb"(?: *[^ \n]+ +[^ \n]+ +[^ \n]+ *\n)*")
@@ -87,10 +91,9 @@ def read_plain_obj(path: str | os.PathLike[str]) -> PlainObj | None:
     if not data.isascii() or any(s in data for s in _NOT_PLAIN):
         return None
     lines = data.split(b"\n")
-    v = [ln[2:] for ln in lines if ln[:2] == b"v "]
-    vn = [ln[3:] for ln in lines if ln[:3] == b"vn "]
-    f = [ln[2:] for ln in lines if ln[:2] == b"f "]
-    comments = data.count(b"\n#") + (data[:1] == b"#")
+    text = b"\n" + data
+    v, vn, f = _V.findall(text), _VN.findall(text), _F.findall(text)
+    comments = text.count(b"\n#")
     if len(v) + len(vn) + len(f) + comments + lines.count(b"") != len(lines):
         return None  # some other line (or one of blanks)
     if not v or not f or not _three(_THREE, v) or (vn and not _three(_THREE, vn)):
