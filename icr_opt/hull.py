@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import ConvexHull, QhullError
 
+from . import _lapack  # noqa: F401  (the kernels' BLAS and LAPACK, see icr_opt._lapack)
 from ._sparse import csr
 from .exceptions import InputError
 from .tolerances import tol
@@ -276,6 +276,9 @@ def compute_wrench_space(
     if simplicial is not None:
         simp, eq = simplicial
     else:
+        # scipy.spatial only here: a certified small hull (point contacts) needs none of it
+        from scipy.spatial import ConvexHull, QhullError
+
         hull = None
         for options in dict.fromkeys((qhull_options, *RETRY_OPTIONS)):
             try:
