@@ -19,8 +19,11 @@ runner keeps at most ``workers + 1`` jobs in flight, charges each of them one fa
 starts a fresh pool and runs the charged jobs again one at a time after the others, so a job that
 kills its worker is found and, after ``retries`` restarts, recorded as
 :class:`~icr_opt.exceptions.WorkerLost` while the jobs that only shared the pool with it finish.
-Dask reschedules the tasks of a dead worker itself and gives up on a task after its scheduler's
-``distributed.scheduler.allowed-failures`` deaths (``KilledWorker``, recorded as ``WorkerLost``).
+A pool found broken when the next job is submitted (a worker died while the caller held a
+result) is handled the same way. Dask reschedules the tasks of a dead worker itself and gives up
+on a task after its scheduler's ``distributed.scheduler.allowed-failures`` deaths
+(``KilledWorker``, recorded as ``WorkerLost``); the runner keeps one task per worker thread on
+the cluster, so that count charges only the task a dead worker ran.
 """
 
 from __future__ import annotations
@@ -142,6 +145,17 @@ def _init_worker(preload: Sequence[Job], parent: int | None = None) -> None:
             pass
 
 
+#: Seconds to wait, after a pool broke, for the jobs in flight to be failed by it (they are at
+#: once; one that is not is counted as broken with the rest).
+BREAK_WAIT_S = 10.0
+
+
+def _broke(fut: Any) -> bool:
+    from concurrent.futures.process import BrokenProcessPool
+
+    return isinstance(fut.exception(), BrokenProcessPool)
+
+
 def _terminate(pool: Any) -> None:
     """Cancel what is queued and stop every worker now (used on Ctrl-C or an error)."""
     procs = list((getattr(pool, "_processes", None) or {}).values())  # before shutdown clears it
@@ -178,6 +192,25 @@ class PoolRunner(Runner):
             initargs=(preload, os.getpid()),
         )  # fmt: skip
 
+    def _fill(
+        self, todo: deque[Task], suspects: deque[Task], inflight: dict[Any, Task], errors: str
+    ) -> bool:
+        """Submit what may run now: up to ``workers + 1`` fresh jobs, or one charged job alone.
+        False when the pool broke since the last look (a worker died while the caller held a
+        result); the job that could not go in stays queued."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        queue = todo if todo else suspects if not inflight else None
+        room = self.workers + 1 if todo else 1
+        try:
+            while queue and len(inflight) < room:
+                i, job = queue[0]
+                fut = self.pool.submit(self.fn, i, job, errors)
+                inflight[fut] = queue.popleft()  # only once it is in: a refused job stays queued
+        except BrokenProcessPool:
+            return False
+        return True
+
     def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
         from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
@@ -197,22 +230,19 @@ class PoolRunner(Runner):
             while todo or suspects or inflight:
                 if self.pool is None:
                     self.pool = self._new_pool(preload)
-                if todo:
-                    while todo and len(inflight) <= self.workers:
-                        i, job = todo.popleft()
-                        inflight[self.pool.submit(self.fn, i, job, errors)] = (i, job)
-                elif suspects and not inflight:
-                    i, job = suspects.popleft()
-                    inflight[self.pool.submit(self.fn, i, job, errors)] = (i, job)
-                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
-                if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
-                    wait(list(inflight))  # the break fails every job in flight at once
+                broken = not self._fill(todo, suspects, inflight, errors)
+                done: set[Any] = set()
+                if not broken:
+                    done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                    broken = any(_broke(f) for f in done)
+                if broken:  # the break fails every job in flight at once
+                    wait(list(inflight), timeout=BREAK_WAIT_S)
                     done = set(inflight)
                     self.pool.shutdown(wait=True)
                     self.pool = None
                 for fut in done:
                     i, job = inflight.pop(fut)
-                    exc = fut.exception()
+                    exc = fut.exception() if fut.done() else BrokenProcessPool("no answer")
                     if exc is None:
                         res = fut.result()
                         res.attempts = charges[i] + 1
@@ -298,40 +328,69 @@ def is_dask_client(obj: Any) -> bool:
 
 
 class DaskRunner(Runner):
-    """A ``distributed.Client``: every job a task, the scheduler placing and retrying them."""
+    """A ``distributed.Client``: every job a task, the scheduler placing and retrying them.
+
+    At most one task per worker thread is on the cluster at a time (the next one is sent when
+    one finishes), so a worker that dies was running only its own task and Dask's count of
+    deaths (``allowed-failures``) charges that task alone, whatever the batch's size and the
+    cluster's ``worker-saturation``. A result lost with its worker after it finished (but
+    before it came here) is computed again by Dask and waited for, never reported as an error.
+    """
 
     def __init__(self, client: Any, fn: JobFn = run_job) -> None:
         self.client = client
         self.fn = fn
+        self.workers = self._threads()
+
+    def _threads(self) -> int:
         try:
-            self.workers = max(len(client.scheduler_info().get("workers", {})), 1)
-        except Exception:  # noqa: BLE001 - only used for messages
-            self.workers = 1
+            return max(sum(self.client.nthreads().values()), 1)
+        except Exception:  # noqa: BLE001 - a cluster that cannot say: one task at a time
+            return 1
 
     def describe(self) -> str:
         addr = getattr(getattr(self.client, "scheduler", None), "address", "?")
-        return f"the Dask cluster at {addr} ({self.workers} workers)"
+        return f"the Dask cluster at {addr} ({self.workers} worker threads)"
 
     def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
+        import time
+
         from distributed import as_completed
 
+        todo: deque[Task] = deque(tasks)
         futs: dict[Any, Task] = {}
-        try:
-            for i, job in tasks:
+        done = as_completed(loop=self.client.loop)
+        checked = time.monotonic()
+
+        def top_up() -> None:
+            while todo and len(futs) < self.workers:
+                i, job = todo.popleft()
                 fut = self.client.submit(self.fn, i, job, errors, pure=False)
                 futs[fut] = (i, job)
-            for fut in as_completed(list(futs)):
+                done.add(fut)
+
+        try:
+            top_up()
+            for fut in done:
+                if fut.status not in ("finished", "error", "cancelled"):
+                    done.add(fut)  # lost with its worker after it finished: Dask runs it again
+                    continue
                 i, job = futs.pop(fut)
-                if fut.status == "finished":
+                try:
                     res = fut.result()
-                else:
-                    why: BaseException = fut.exception()
-                    if type(why).__name__ == "KilledWorker":
-                        why = WorkerLost(f"the workers running this job died (KilledWorker: {why})")
+                except Exception as exc:  # noqa: BLE001 - the job's error, or Dask's
+                    why: BaseException = exc
+                    if type(exc).__name__ == "KilledWorker":
+                        why = WorkerLost(f"the workers running this job died (KilledWorker: {exc})")
                     if errors == "raise":
-                        raise why
+                        if why is exc:
+                            raise
+                        raise why from exc
                     res = failed(i, job, why)
                 fut.release()
+                if time.monotonic() - checked > 5.0:  # workers may have joined or left
+                    self.workers, checked = self._threads(), time.monotonic()
+                top_up()
                 yield res
         finally:
             if futs:
@@ -349,7 +408,8 @@ def _need_distributed() -> None:
 def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     """A ``distributed.Client`` on a fresh ``LocalCluster`` of ``workers`` processes, one
     thread each, closed on exit. A task is given up after its worker died ``retries + 1``
-    times; each worker is sent one task at a time, so the death counts against that one."""
+    times (:class:`DaskRunner` sends each worker one task at a time, so a death counts
+    against that one)."""
     _need_distributed()
     import logging
 

@@ -12,3 +12,21 @@ def die_on_poison(index: int, job: Job, errors: str) -> JobResult:
     if job.name == "poison":
         os._exit(3)
     return run_job(index, job, errors)
+
+
+#: Seconds a job run a second time waits first (see :func:`slow_rerun`).
+RERUN_DELAY_S = 3.0
+
+
+def slow_rerun(index: int, job: Job, errors: str) -> JobResult:
+    """Run the job; its second run (a marker file at the path ``job.name`` says there was a
+    first) waits :data:`RERUN_DELAY_S` first, so a test can act while it is being redone."""
+    import time
+    from pathlib import Path
+
+    marker = Path(str(job.name))
+    if marker.exists():
+        time.sleep(RERUN_DELAY_S)
+    else:
+        marker.touch()
+    return run_job(index, job, errors)

@@ -240,3 +240,29 @@ def test_pool_gives_up_on_a_job_that_kills_every_worker() -> None:
     assert runner.pools_started >= 2  # a fresh pool after each death
     with pytest.raises(WorkerLost):
         list(PoolRunner(2, retries=0, fn=die_on_poison).run(list(enumerate(jobs)), "raise"))
+
+
+def test_pool_broken_while_the_caller_holds_a_result_loses_nothing() -> None:
+    """A worker that dies while the caller is busy with a result breaks the pool before the
+    next job is submitted: the runner starts a fresh pool, it never raises out of the batch."""
+    import signal
+
+    from icr_opt.executors import PoolRunner
+
+    jobs = [Job.of(j, _common()) for j in _patch_jobs(8, 0.0)]
+    runner = PoolRunner(2, retries=1)
+    it = runner.run(list(enumerate(jobs)), "return")
+    out = [next(it)]
+    pool = runner.pool
+    victim = next(iter(pool._processes.values()))
+    os.kill(victim.pid, signal.SIGKILL)
+    deadline = time.monotonic() + 30
+    while not pool._broken and time.monotonic() < deadline:  # the pool has seen the death
+        time.sleep(0.01)
+    assert pool._broken
+    out += list(it)
+    out.sort(key=lambda r: r.index)
+    assert [r.index for r in out] == list(range(len(jobs)))
+    assert all(r.ok for r in out), [r.error for r in out]
+    assert [r.document["regions"] for r in out] == [_serial(j) for j in jobs]
+    assert runner.pools_started == 2

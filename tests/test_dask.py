@@ -122,6 +122,65 @@ def test_a_job_that_kills_its_workers_is_recorded_as_lost(client) -> None:
     client.wait_for_workers(2, timeout=60)
 
 
+def _deaths(client, since: float) -> list[set[str]]:
+    """The tasks each worker death since ``since`` charged (those it was processing)."""
+    return [
+        set(msg["processing-tasks"])
+        for t, msg in client.get_events("all")
+        if t >= since and isinstance(msg, dict) and msg.get("action") == "remove-worker"
+    ]
+
+
+def test_a_worker_death_charges_only_the_task_it_ran(client) -> None:
+    """Small batches too (Dask queues only large ones): one task per worker thread at a time."""
+    from _batch_faults import die_on_poison
+
+    from icr_opt.executors import DaskRunner
+
+    since = time.time()
+    jobs = [Job.of({**j, "name": "poison" if k == 0 else None}, COMMON)
+            for k, j in enumerate(_jobs(4, 0.0))]  # fmt: skip
+    out = sorted(DaskRunner(client, fn=die_on_poison).run(list(enumerate(jobs)), "return"),
+                 key=lambda r: r.index)  # fmt: skip
+    assert [r.ok for r in out] == [False, True, True, True], [r.error for r in out]
+    assert out[0].error_type == "WorkerLost"
+    deaths = _deaths(client, since)
+    assert len(deaths) == 2 and len(deaths[0]) == 1, deaths  # the first: the poison alone
+    client.wait_for_workers(2, timeout=60)
+
+
+def test_a_result_lost_with_its_worker_is_computed_again(client, tmp_path: Path) -> None:
+    """A result that finished but died with its worker before it was fetched is redone by Dask
+    and waited for, never reported as a failure."""
+    from _batch_faults import slow_rerun
+
+    from icr_opt.executors import DaskRunner
+
+    pids = client.run(os.getpid)
+    jobs = [Job.of({**j, "name": str(tmp_path / f"job{k}")}, COMMON)
+            for k, j in enumerate(_jobs(6, 0.0))]  # fmt: skip
+    it = DaskRunner(client, fn=slow_rerun).run(list(enumerate(jobs)), "return")
+    out = [next(it)]  # the batch waits here, with the next tasks sent
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # until a finished result sits on a worker, unfetched
+        where = {k: v for k, v in client.who_has().items() if v and k in client.futures}
+        if where:
+            break
+        time.sleep(0.01)
+    assert where
+    key, (addr, *_) = next(iter(where.items()))
+    os.kill(pids[addr], signal.SIGKILL)
+    state = client.futures[key]
+    while time.monotonic() < deadline and state.status == "finished":  # the client has heard
+        time.sleep(0.01)
+    assert state.status in ("lost", "pending"), state.status  # redone, slowly
+    out += list(it)
+    out.sort(key=lambda r: r.index)
+    assert [r.index for r in out] == list(range(len(jobs)))
+    assert all(r.ok for r in out), [r.error for r in out]
+    client.wait_for_workers(2, timeout=60)
+
+
 def _results(folder: Path) -> list[Path]:
     """The result files (pathlib's ``*`` also matches the hidden temporary of a write)."""
     return [p for p in folder.glob("*.json") if not p.name.startswith(".")]
