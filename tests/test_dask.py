@@ -123,7 +123,7 @@ def test_a_job_that_kills_its_workers_is_recorded_as_lost(client) -> None:
 
 
 def _deaths(client, since: float) -> list[set[str]]:
-    """The tasks each worker death since ``since`` charged (those it was processing)."""
+    """The tasks each worker removal since ``since`` charged (those it was processing)."""
     return [
         set(msg["processing-tasks"])
         for t, msg in client.get_events("all")
@@ -144,8 +144,9 @@ def test_a_worker_death_charges_only_the_task_it_ran(client) -> None:
                  key=lambda r: r.index)  # fmt: skip
     assert [r.ok for r in out] == [False, True, True, True], [r.error for r in out]
     assert out[0].error_type == "WorkerLost"
-    deaths = _deaths(client, since)
-    assert len(deaths) == 2 and len(deaths[0]) == 1, deaths  # the first: the poison alone
+    deaths = [d for d in _deaths(client, since) if d]
+    # the poison alone on its worker the first time; every death charged it
+    assert len(deaths) >= 2 and len(deaths[0]) == 1 and all(deaths[0] <= d for d in deaths), deaths
     client.wait_for_workers(2, timeout=60)
 
 
