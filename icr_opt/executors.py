@@ -419,24 +419,27 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     for name in list(logging.root.manager.loggerDict):  # the scheduler and nannies run here
         if name.startswith("distributed"):
             logging.getLogger(name).setLevel(logging.ERROR)
-    # one task a worker thread at a time: a worker's death then charges only the task it ran
     config = {
         "distributed.scheduler.allowed-failures": retries,
         "distributed.scheduler.worker-saturation": 1.0,
+        # the nannies restart dead workers: never let the cluster give up on one (by default it
+        # closes a worker for good when it is missing 15 s after an earlier death, which a
+        # worker killed again and restarting at that moment is)
+        "distributed.deploy.lost-worker-timeout": "1 day",
     }
-    with dask.config.set(config):
+    with dask.config.set(config):  # for the cluster's whole life: some are read as it runs
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.ERROR, preload=["icr_opt._batch_warmup"],
         )  # fmt: skip
-    try:
-        client = Client(cluster)
         try:
-            yield client
+            client = Client(cluster)
+            try:
+                yield client
+            finally:
+                client.close()
         finally:
-            client.close()
-    finally:
-        cluster.close()
+            cluster.close()
 
 
 @contextmanager

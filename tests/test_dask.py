@@ -58,20 +58,20 @@ def client():
     import dask
     from distributed import Client, LocalCluster
 
-    # a worker holds only the task it runs, so a worker's death is charged to that task alone
     config = {
         "distributed.scheduler.allowed-failures": 1,
         "distributed.scheduler.worker-saturation": 1.0,
+        "distributed.deploy.lost-worker-timeout": "1 day",  # as local_cluster: keep restarting
     }
     with dask.config.set(config):
         cluster = LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.ERROR,
         )  # fmt: skip
-    c = Client(cluster)
-    yield c
-    c.close()
-    cluster.close()
+        c = Client(cluster)
+        yield c
+        c.close()
+        cluster.close()
 
 
 def test_regions_equal_serial_and_a_failing_job(client) -> None:
