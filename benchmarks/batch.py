@@ -5,22 +5,27 @@ L = 6, alpha 0.5): each is the reference 4-finger grasp with every centre moved 
 random walk on the mesh, kept when its centre points are force closure. Every grasp is grown
 with small patches (r = 5 mm, ``simple``; about 70k GWS facets each) by default.
 
-Each repeat runs the same jobs
+The baseline, the *plain serial loop*, is what a user writes without the batch machinery: load
+the mesh once (``load_surface``), then ``compute_regions(surf, c, parallel=False, ...)`` for each
+grasp in this process (``parallel=False`` as in the workers, so it is one core against one
+worker). Its time includes that one mesh load, and each executor's time includes each worker's
+one load of the mesh (the Dask workers' surface caches are emptied before every run), so the
+load is in both. An executor a user already has running is started before the batch:
 
-- in a plain serial loop: ``compute_regions`` on a surface loaded beforehand, no batch
-  machinery (the baseline);
-- on the local process pool with 1 and 2 workers, a fresh pool per run (so its time includes
-  starting the workers from the warm forkserver, loading the mesh, sending jobs and results);
-- on a ``distributed.LocalCluster`` of 1 and 2 worker processes, started once per worker count
-  and warmed by one job a worker before the timed runs (a long-lived cluster, as a sweep uses
-  one; its start-up is reported apart).
+- the ``distributed.LocalCluster`` of 1 and 2 worker processes is started (``local_cluster``)
+  and warmed up once per worker count before the timed runs; its start-up is reported apart;
+- the local process pool is what ``compute_many`` starts on every call, so its start-up (a fresh
+  pool of 1 or 2 workers from the warm forkserver running no-op jobs on a tiny mesh, timed
+  apart) is a cost of every batch: it is reported apart as the *cold start* and taken off the
+  pool's time for the per-job overhead.
 
-It reports jobs per second against workers, the speedup of 2 workers over 1 for each executor
-(target >= 1.7 on 2 cores) and the per-job overhead of each 1-worker executor: its time less the
-serial loop's, over the jobs (target <= 5 % of one job), beside the same overhead measured within
-the run (wall time less the jobs' own time), which other load on the machine does not inflate,
-and that less the pool's start-up (a fresh pool running point-contact jobs, timed apart): the
-cost that stays per job in a long sweep. Regions are checked identical everywhere.
+Each repeat runs the same jobs in the serial loop, on a fresh pool (1 and 2 workers) and on each
+running cluster. It reports jobs per second against workers, the speedup of 2 workers over 1 for
+each executor (target >= 1.7 on 2 cores), and the per-job overhead of each 1-worker executor:
+its time (less the pool's cold start) less the serial loop's, over the jobs (target <= 5 % of
+the median job), beside the same overhead measured within the run (wall time less the jobs' own
+times, which load elsewhere on the machine inflates less). Regions are checked identical
+everywhere.
 
     python -m benchmarks.batch                       # 20 grasps, 3 repeats
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
@@ -35,7 +40,6 @@ import os
 import statistics
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -78,19 +82,24 @@ def make_grasps(n: int, seed: int = 0, steps: int = 4) -> list[list[int]]:
     return out
 
 
-def _serial(grasps: list[list[int]], common: dict[str, Any]) -> tuple[float, list, list[float]]:
+def _serial(
+    grasps: list[list[int]], common: dict[str, Any]
+) -> tuple[float, list, list[float], float]:
+    """The plain serial loop: wall time (mesh load included), regions, each grasp's time, and
+    the mesh load's time."""
+    from icr_opt.datasets import load_surface
     from icr_opt.regions import compute_regions
-    from icr_opt.surface import Surface
 
-    surf = Surface.load(DATA / f"{MODEL}.obj", "icrcpp")
     regions, each = [], []
     t = time.perf_counter()
+    surf = load_surface(str(DATA / f"{MODEL}.obj"), "icrcpp")
+    load = time.perf_counter() - t
     for c in grasps:
         t1 = time.perf_counter()
         res = compute_regions(surf, c, parallel=False, **common)
         each.append(time.perf_counter() - t1)
         regions.append([r.tolist() for r in res.regions])
-    return time.perf_counter() - t, regions, each
+    return time.perf_counter() - t, regions, each, load
 
 
 def _timed(jobs: list[Any], runner: Any) -> tuple[float, list, float]:
@@ -99,6 +108,36 @@ def _timed(jobs: list[Any], runner: Any) -> tuple[float, list, float]:
     res = sorted(runner.run(list(enumerate(jobs)), "raise"), key=lambda r: r.index)
     dt = time.perf_counter() - t
     return dt, [[r.tolist() for r in j.regions or []] for j in res], sum(j.seconds for j in res)
+
+
+def _noop(index: int, job: Any, errors: str) -> Any:
+    """A job function that does nothing (times a pool's start-up and round trip)."""
+    from icr_opt.batch import JobResult
+
+    return JobResult(index, job, [], None, None, 0.0)
+
+
+def _forget_surfaces() -> None:
+    """Empty this worker's surface cache, so that the next run loads the mesh again."""
+    from icr_opt import batch
+
+    batch._SURFACES.clear()
+
+
+def _pool_startup(workers: int, folder: Path) -> float:
+    """Wall time of a fresh pool of ``workers`` running one no-op job each on a tiny mesh."""
+    import trimesh
+
+    from icr_opt.batch import Job
+    from icr_opt.executors import PoolRunner
+
+    tiny = folder / "tiny.obj"
+    if not tiny.exists():
+        trimesh.creation.icosphere(subdivisions=1).export(tiny)
+    jobs = [(k, Job(str(tiny), (0,))) for k in range(workers)]
+    t = time.perf_counter()
+    list(PoolRunner(workers, fn=_noop).run(jobs, "raise"))
+    return time.perf_counter() - t
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster runs")
     ap.add_argument("--out", default=str(HERE / "results"))
     a = ap.parse_args(argv)
+
+    import tempfile
 
     import icr_opt._batch_warmup  # noqa: F401 - the serial loop starts warm, as the workers do
     from icr_opt.batch import Job, run_job
@@ -127,89 +168,94 @@ def main(argv: list[str] | None = None) -> int:
     runs: list[dict[str, Any]] = []
     regions: dict[str, list] = {}
     job_times: list[float] = []
+    loads: list[float] = []
+    cold: dict[tuple[str, int], list[float]] = {("pool", 1): [], ("pool", 2): []}
 
-    def note(executor: str, workers: int, rep: int, dt: float, jobs_s: float) -> None:
+    def note(executor: str, workers: int, rep: int, dt: float, jobs_s: float, start: float) -> None:
         runs.append(dict(executor=executor, workers=workers, repeat=rep, seconds=dt,
-                         jobs_seconds=jobs_s, jobs_per_s=a.grasps / dt))  # fmt: skip
+                         jobs_seconds=jobs_s, cold_start_s=start,
+                         jobs_per_s=a.grasps / dt))  # fmt: skip
         print(f"repeat {rep + 1}: {executor} x{workers} {dt:.2f} s", file=sys.stderr)
 
     _timed(jobs[:1], PoolRunner(1))  # starts the forkserver, which warms up once
-    tiny = [replace(j, params={**j.params, "patch_radius": 0.0}) for j in jobs[:2]]
-    startup: dict[str, float] = {}
-    pool_start: dict[int, list[float]] = {1: [], 2: []}
     clusters: dict[int, Any] = {}
-    try:
-        if dask:
-            for w in (1, 2):
-                t = time.perf_counter()
-                cm = local_cluster(w)
-                client = cm.__enter__()
-                client.wait_for_workers(w)
-                startup[f"dask_{w}"] = time.perf_counter() - t
-                clusters[w] = (cm, client)
-                client.run(run_job, 0, jobs[0])  # on every worker: loads the mesh, warms up
-        for rep in range(a.repeats):
-            dt, regions["serial"], each = _serial(grasps, common)
-            job_times += each
-            note("serial", 1, rep, dt, sum(each))
-            for w in (1, 2):  # the default executor; a fresh pool each run, inside the time
-                dt, _, js = _timed(tiny[:w], PoolRunner(w))  # point contacts: about start-up
-                pool_start[w].append(dt - js / w)
-                dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
-                note("pool", w, rep, dt, js)
-            for w, (_, client) in clusters.items():
-                dt, regions[f"dask_{w}"], js = _timed(jobs, DaskRunner(client))
-                note("dask", w, rep, dt, js)
-    finally:
-        for cm, _ in clusters.values():
-            cm.__exit__(None, None, None)
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            if dask:
+                for w in (1, 2):
+                    t = time.perf_counter()
+                    cm = local_cluster(w)
+                    client = cm.__enter__()
+                    client.wait_for_workers(w)
+                    clusters[w] = (cm, client)
+                    client.run(run_job, 0, jobs[0])  # on every worker: the first job's costs
+                    cold[("dask", w)] = [time.perf_counter() - t]
+            for rep in range(a.repeats):
+                dt, regions["serial"], each, load = _serial(grasps, common)
+                job_times += each
+                loads.append(load)
+                note("serial", 1, rep, dt, sum(each), 0.0)
+                for w in (1, 2):  # the default executor: a fresh pool each run, as compute_many
+                    cold[("pool", w)].append(_pool_startup(w, Path(tmp)))
+                    dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
+                    note("pool", w, rep, dt, js, cold[("pool", w)][-1])
+                for w, (_, client) in clusters.items():
+                    client.run(_forget_surfaces)  # each worker loads the mesh in the run
+                    dt, regions[f"dask_{w}"], js = _timed(jobs, DaskRunner(client))
+                    note("dask", w, rep, dt, js, 0.0)
+        finally:
+            for cm, _ in clusters.values():
+                cm.__exit__(None, None, None)
 
     same = all(r == regions["serial"] for r in regions.values())
-    med = {
-        (e, w): statistics.median(
-            r["seconds"] for r in runs if (r["executor"], r["workers"]) == (e, w)
-        )
-        for e, w in {(r["executor"], r["workers"]) for r in runs}
-    }
+    keys = sorted({(r["executor"], r["workers"]) for r in runs})
+
+    def median_of(key: tuple[str, int], f: Any) -> float:
+        return statistics.median(f(r) for r in runs if (r["executor"], r["workers"]) == key)
+
+    med = {k: median_of(k, lambda r: r["seconds"]) for k in keys}
+    # the executor started: a run less its own cold start (the pool's start-up; 0 for Dask)
+    warm = {k: median_of(k, lambda r: r["seconds"] - r["cold_start_s"]) for k in keys}
     inside = {
-        (e, w): statistics.median(
-            (r["seconds"] - r["jobs_seconds"]) / a.grasps
-            for r in runs
-            if (r["executor"], r["workers"]) == (e, w)
-        )
-        for e, w in med
+        k: median_of(k, lambda r: r["seconds"] - r["cold_start_s"] - r["jobs_seconds"]) / a.grasps
+        for k in keys
     }
-    start = {w: statistics.median(v) for w, v in pool_start.items() if v}
-    steady = {("pool", w): inside[("pool", w)] - start[w] / a.grasps for w in start}
-    steady.update({("dask", w): inside[("dask", w)] for w in clusters})
+    start = {k: statistics.median(v) for k, v in cold.items() if v}
     job_s = statistics.median(job_times)
+    load_s = statistics.median(loads)
     serial = med[("serial", 1)]
-    print(f"\n| executor | workers | median s ({a.repeats} repeats) | jobs/s | speedup 2 vs 1 |"
-          " overhead ms/job vs serial | overhead ms/job in-run | same, start-up apart |")  # fmt: skip
+    print(
+        "\n| executor | workers | median s | jobs/s | speedup 2 vs 1 | overhead ms/job vs the"
+        " serial loop | in the run ms/job | cold start s |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     summary: dict[str, Any] = {}
+    cell = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
     for e in ("serial", "pool", "dask"):
         for w in (1, 2):
             if (e, w) not in med:
                 continue
             t = med[(e, w)]
-            sp = med[(e, 1)] / t if w == 2 else None
-            over = (t - serial) / a.grasps * 1e3 if w == 1 and e != "serial" else None
-            own = inside[(e, w)] * 1e3 if w == 1 and e != "serial" else None
-            st = steady[(e, w)] * 1e3 if w == 1 and (e, w) in steady else None
-            summary[f"{e}_{w}"] = dict(median_s=t, jobs_per_s=a.grasps / t, speedup=sp,
+            sp = warm[(e, 1)] / warm[(e, w)] if w == 2 else None
+            one = w == 1 and e != "serial"
+            over = (warm[(e, w)] - serial) / a.grasps * 1e3 if one else None
+            own = inside[(e, w)] * 1e3 if one else None
+            st = start.get((e, w))
+            sp_cold = med[(e, 1)] / t if w == 2 else None
+            summary[f"{e}_{w}"] = dict(median_s=t, started_s=warm[(e, w)],
+                                       jobs_per_s=a.grasps / warm[(e, w)], speedup=sp,
+                                       speedup_with_cold_start=sp_cold,
                                        overhead_ms=over, overhead_in_run_ms=own,
-                                       overhead_steady_ms=st)  # fmt: skip
-            cell = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
-            print(f"| {e} | {w} | {t:.2f} | {a.grasps / t:.2f} | {cell(sp, '.2f')} | "
-                  f"{cell(over, '.1f')} | {cell(own, '.1f')} | {cell(st, '.1f')} |")  # fmt: skip
+                                       cold_start_s=st)  # fmt: skip
+            print(f"| {e} | {w} | {t:.2f} | {a.grasps / warm[(e, w)]:.2f} | {cell(sp, '.2f')} |"
+                  f" {cell(over, '.1f')} | {cell(own, '.1f')} | {cell(st, '.2f')} |")  # fmt: skip
     print(
         f"\n{a.grasps} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}; median job "
-        f"{job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms); regions identical: "
-        f"{same}; pool start-up (fresh pool, warm forkserver) "
-        + ", ".join(f"{w} worker(s) {v:.2f} s" for w, v in start.items())
-        + "; LocalCluster start-up "
-        + ", ".join(f"{k[5:]} worker(s) {v:.1f} s" for k, v in startup.items())
+        f"{job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms), mesh load "
+        f"{load_s * 1e3:.0f} ms (in the serial loop and once in each worker); regions "
+        f"identical: {same}. Jobs/s, speedup and overhead are with the executor started (the "
+        "pool's cold start, paid by every compute_many call, taken off); the LocalCluster's "
+        "cold start (start-up and first job) is paid once."
     )
     doc = {
         "benchmark": "batch",
@@ -220,8 +266,8 @@ def main(argv: list[str] | None = None) -> int:
         "runs": runs,
         "summary": summary,
         "median_job_s": job_s,
-        "dask_startup_s": startup,
-        "pool_startup_s": start,
+        "mesh_load_s": load_s,
+        "cold_start_s": {f"{e}_{w}": v for (e, w), v in start.items()},
         "targets": {"speedup_2_workers": 1.7, "overhead_fraction_of_job": 0.05},
         "regions_identical": same,
         "machine": machine(),

@@ -376,6 +376,7 @@ class DaskRunner(Runner):
                     done.add(fut)  # lost with its worker after it finished: Dask runs it again
                     continue
                 i, job = futs.pop(fut)
+                top_up()  # the next task goes out before this result is fetched
                 try:
                     res = fut.result()
                 except Exception as exc:  # noqa: BLE001 - the job's error, or Dask's
@@ -390,7 +391,7 @@ class DaskRunner(Runner):
                 fut.release()
                 if time.monotonic() - checked > 5.0:  # workers may have joined or left
                     self.workers, checked = self._threads(), time.monotonic()
-                top_up()
+                    top_up()
                 yield res
         finally:
             if futs:
@@ -402,6 +403,11 @@ def _need_distributed() -> None:
 
     if importlib.util.find_spec("distributed") is None:
         raise InputError("Dask executors need dask[distributed]: pip install 'icr-opt[cluster]'")
+
+
+#: Dask settings for workers that run batch jobs: no statistical profiler (it samples the job
+#: thread's stack every 10 ms, which cost a job about 15 % more CPU; benchmarks/batch.py).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
 @contextmanager
@@ -426,6 +432,7 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
         # closes a worker for good when it is missing 15 s after an earlier death, which a
         # worker killed again and restarting at that moment is)
         "distributed.deploy.lost-worker-timeout": "1 day",
+        **WORKER_CONFIG,
     }
     with dask.config.set(config):  # for the cluster's whole life: some are read as it runs
         cluster = LocalCluster(
