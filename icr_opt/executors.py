@@ -405,9 +405,18 @@ def _need_distributed() -> None:
         raise InputError("Dask executors need dask[distributed]: pip install 'icr-opt[cluster]'")
 
 
-#: Dask settings for workers that run batch jobs: no statistical profiler (it samples the job
-#: thread's stack every 10 ms, which cost a job about 15 % more CPU; benchmarks/batch.py).
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: Dask settings for a cluster that runs batch jobs, whose workers take every core: Dask's own
+#: background work stays small (no statistical profiler sampling the job's stack every 10 ms;
+#: event-loop ticks, memory and system monitors at 1-2 s, not every 20-500 ms), and workers
+#: keep glibc's default malloc trimming (Dask's fixed 64 KiB threshold maps and faults in every
+#: large array afresh). See docs/batch.md for the figures and for ``dask worker``.
+WORKER_CONFIG: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
 
 
 @contextmanager

@@ -30,3 +30,12 @@ def slow_rerun(index: int, job: Job, errors: str) -> JobResult:
     else:
         marker.touch()
     return run_job(index, job, errors)
+
+
+def worker_settings() -> tuple[object, object]:
+    """This Dask worker's profiler setting and malloc trim threshold (None: glibc's default)."""
+    import dask
+
+    return dask.config.get("distributed.worker.profile.enabled"), os.environ.get(
+        "MALLOC_TRIM_THRESHOLD_"
+    )

@@ -182,6 +182,20 @@ def test_a_result_lost_with_its_worker_is_computed_again(client, tmp_path: Path)
     client.wait_for_workers(2, timeout=60)
 
 
+def test_local_cluster_runs_jobs_with_quiet_workers() -> None:
+    """``--dask-local``'s cluster: the regions as serial, workers without Dask's profiler and
+    with glibc's own malloc trimming."""
+    from _batch_faults import worker_settings
+
+    from icr_opt.executors import local_cluster
+
+    job = _jobs(1, 0.0)[0]
+    with local_cluster(1, retries=0) as c:
+        (res,) = compute_many([job], executor=c, progress=False, **COMMON)
+        assert list(c.run(worker_settings).values()) == [(False, None)]
+    assert res.document["regions"] == _serial(job)
+
+
 def _results(folder: Path) -> list[Path]:
     """The result files (pathlib's ``*`` also matches the hidden temporary of a write)."""
     return [p for p in folder.glob("*.json") if not p.name.startswith(".")]
