@@ -182,13 +182,15 @@ def test_a_result_lost_with_its_worker_is_computed_again(client, tmp_path: Path)
     client.wait_for_workers(2, timeout=60)
 
 
-def test_local_cluster_runs_jobs_with_quiet_workers() -> None:
+def test_local_cluster_runs_jobs_with_quiet_workers(monkeypatch) -> None:
     """``--dask-local``'s cluster: the regions as serial, workers without Dask's profiler and
     with glibc's own malloc trimming."""
     from _batch_faults import worker_settings
 
     from icr_opt.executors import local_cluster
 
+    # a nanny writes its variables into this process's environment (the fixture's did)
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     job = _jobs(1, 0.0)[0]
     with local_cluster(1, retries=0) as c:
         (res,) = compute_many([job], executor=c, progress=False, **COMMON)
