@@ -24,10 +24,11 @@ running cluster. It reports jobs per second against workers, the speedup of 2 wo
 each executor (target >= 1.7 on 2 cores), and the per-job overhead of each 1-worker executor:
 its time (less the pool's cold start) less the serial loop's, over the jobs (target <= 5 % of
 the median job), beside the same overhead measured within the run (wall time less the jobs' own
-times, which load elsewhere on the machine inflates less). Regions are checked identical
-everywhere.
+times, which load elsewhere on the machine inflates less). Speedup and overhead come from the
+best run of each (the one least disturbed by other work on a shared machine), and from the
+medians beside them. Regions are checked identical everywhere.
 
-    python -m benchmarks.batch                       # 20 grasps, 3 repeats
+    python -m benchmarks.batch --repeats 5           # 20 grasps
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
 """
 
@@ -213,9 +214,14 @@ def main(argv: list[str] | None = None) -> int:
     def median_of(key: tuple[str, int], f: Any) -> float:
         return statistics.median(f(r) for r in runs if (r["executor"], r["workers"]) == key)
 
+    def best_of(key: tuple[str, int], f: Any) -> float:
+        return min(f(r) for r in runs if (r["executor"], r["workers"]) == key)
+
     med = {k: median_of(k, lambda r: r["seconds"]) for k in keys}
-    # the executor started: a run less its own cold start (the pool's start-up; 0 for Dask)
+    # the executor started: a run less its own cold start (the pool's start-up; 0 for Dask);
+    # the best run is the one least disturbed by other work on a shared machine
     warm = {k: median_of(k, lambda r: r["seconds"] - r["cold_start_s"]) for k in keys}
+    best = {k: best_of(k, lambda r: r["seconds"] - r["cold_start_s"]) for k in keys}
     inside = {
         k: median_of(k, lambda r: r["seconds"] - r["cold_start_s"] - r["jobs_seconds"]) / a.grasps
         for k in keys
@@ -223,39 +229,47 @@ def main(argv: list[str] | None = None) -> int:
     start = {k: statistics.median(v) for k, v in cold.items() if v}
     job_s = statistics.median(job_times)
     load_s = statistics.median(loads)
-    serial = med[("serial", 1)]
     print(
-        "\n| executor | workers | median s | jobs/s | speedup 2 vs 1 | overhead ms/job vs the"
-        " serial loop | in the run ms/job | cold start s |"
+        "\n| executor | workers | median s | best s | jobs/s | speedup 2 vs 1 | overhead ms/job vs"
+        " the serial loop | in the run ms/job | cold start s |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     summary: dict[str, Any] = {}
     cell = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
     for e in ("serial", "pool", "dask"):
         for w in (1, 2):
             if (e, w) not in med:
                 continue
-            t = med[(e, w)]
-            sp = warm[(e, 1)] / warm[(e, w)] if w == 2 else None
             one = w == 1 and e != "serial"
-            over = (warm[(e, w)] - serial) / a.grasps * 1e3 if one else None
-            own = inside[(e, w)] * 1e3 if one else None
-            st = start.get((e, w))
-            sp_cold = med[(e, 1)] / t if w == 2 else None
-            summary[f"{e}_{w}"] = dict(median_s=t, started_s=warm[(e, w)],
-                                       jobs_per_s=a.grasps / warm[(e, w)], speedup=sp,
-                                       speedup_with_cold_start=sp_cold,
-                                       overhead_ms=over, overhead_in_run_ms=own,
-                                       cold_start_s=st)  # fmt: skip
-            print(f"| {e} | {w} | {t:.2f} | {a.grasps / warm[(e, w)]:.2f} | {cell(sp, '.2f')} |"
-                  f" {cell(over, '.1f')} | {cell(own, '.1f')} | {cell(st, '.2f')} |")  # fmt: skip
+            row: dict[str, Any] = dict(median_s=med[(e, w)], started_median_s=warm[(e, w)],
+                                       started_best_s=best[(e, w)], cold_start_s=start.get((e, w)),
+                                       jobs_per_s=a.grasps / best[(e, w)])  # fmt: skip
+            for stat, t in (("best", best), ("median", warm)):
+                row[f"speedup_{stat}"] = t[(e, 1)] / t[(e, w)] if w == 2 else None
+                row[f"overhead_ms_{stat}"] = (
+                    (t[(e, w)] - t[("serial", 1)]) / a.grasps * 1e3 if one else None
+                )
+            row["speedup_with_cold_start"] = med[(e, 1)] / med[(e, w)] if w == 2 else None
+            row["overhead_in_run_ms"] = inside[(e, w)] * 1e3 if one else None
+            summary[f"{e}_{w}"] = row
+
+            def two(k: str, f: str, row: dict[str, Any] = row) -> str:
+                if row[f"{k}_best"] is None:
+                    return "-"
+                return f"{row[f'{k}_best']:{f}} ({row[f'{k}_median']:{f}})"
+
+            print(f"| {e} | {w} | {med[(e, w)]:.2f} | {best[(e, w)]:.2f} | {row['jobs_per_s']:.2f} |"
+                  f" {two('speedup', '.2f')} | {two('overhead_ms', '.1f')} |"
+                  f" {cell(row['overhead_in_run_ms'], '.1f')} |"
+                  f" {cell(row['cold_start_s'], '.2f')} |")  # fmt: skip
     print(
         f"\n{a.grasps} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}; median job "
         f"{job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms), mesh load "
         f"{load_s * 1e3:.0f} ms (in the serial loop and once in each worker); regions "
-        f"identical: {same}. Jobs/s, speedup and overhead are with the executor started (the "
-        "pool's cold start, paid by every compute_many call, taken off); the LocalCluster's "
-        "cold start (start-up and first job) is paid once."
+        f"identical: {same}. Best s, jobs/s, speedup and overhead are with the executor started "
+        "(the pool's cold start, paid by every compute_many call, taken off); speedup and "
+        "overhead from the best runs (from the medians in brackets); the LocalCluster's cold "
+        "start (start-up and first job) is paid once."
     )
     doc = {
         "benchmark": "batch",
