@@ -13,7 +13,8 @@ one load of the mesh (the Dask workers' surface caches are emptied before every 
 load is in both. An executor a user already has running is started before the batch:
 
 - the ``distributed.LocalCluster`` of 1 and 2 worker processes is started (``local_cluster``)
-  and warmed up once per worker count before the timed runs; its start-up is reported apart;
+  and warmed up before each timed run, one cluster alive at a time (an idle cluster's processes
+  would share the cores); its start-up is reported apart;
 - the local process pool is what ``compute_many`` starts on every call, so its start-up (a fresh
   pool of 1 or 2 workers from the warm forkserver running no-op jobs on a tiny mesh, timed
   apart) is a cost of every batch: it is reported apart as the *cold start* and taken off the
@@ -179,34 +180,27 @@ def main(argv: list[str] | None = None) -> int:
         print(f"repeat {rep + 1}: {executor} x{workers} {dt:.2f} s", file=sys.stderr)
 
     _timed(jobs[:1], PoolRunner(1))  # starts the forkserver, which warms up once
-    clusters: dict[int, Any] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        try:
-            if dask:
-                for w in (1, 2):
-                    t = time.perf_counter()
-                    cm = local_cluster(w)
-                    client = cm.__enter__()
+        for rep in range(a.repeats):
+            dt, regions["serial"], each, load = _serial(grasps, common)
+            job_times += each
+            loads.append(load)
+            note("serial", 1, rep, dt, sum(each), 0.0)
+            for w in (1, 2):  # the default executor: a fresh pool each run, as compute_many
+                cold[("pool", w)].append(_pool_startup(w, Path(tmp)))
+                dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
+                note("pool", w, rep, dt, js, cold[("pool", w)][-1])
+            for w in (1, 2) if dask else ():
+                # one cluster alive at a time (an idle one's processes would share the cores),
+                # started and warmed before the timed run, as a user's running cluster is
+                t = time.perf_counter()
+                with local_cluster(w) as client:
                     client.wait_for_workers(w)
-                    clusters[w] = (cm, client)
                     client.run(run_job, 0, jobs[0])  # on every worker: the first job's costs
-                    cold[("dask", w)] = [time.perf_counter() - t]
-            for rep in range(a.repeats):
-                dt, regions["serial"], each, load = _serial(grasps, common)
-                job_times += each
-                loads.append(load)
-                note("serial", 1, rep, dt, sum(each), 0.0)
-                for w in (1, 2):  # the default executor: a fresh pool each run, as compute_many
-                    cold[("pool", w)].append(_pool_startup(w, Path(tmp)))
-                    dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
-                    note("pool", w, rep, dt, js, cold[("pool", w)][-1])
-                for w, (_, client) in clusters.items():
+                    cold.setdefault(("dask", w), []).append(time.perf_counter() - t)
                     client.run(_forget_surfaces)  # each worker loads the mesh in the run
                     dt, regions[f"dask_{w}"], js = _timed(jobs, DaskRunner(client))
                     note("dask", w, rep, dt, js, 0.0)
-        finally:
-            for cm, _ in clusters.values():
-                cm.__exit__(None, None, None)
 
     same = all(r == regions["serial"] for r in regions.values())
     keys = sorted({(r["executor"], r["workers"]) for r in runs})
