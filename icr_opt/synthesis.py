@@ -223,6 +223,20 @@ class _Scorer:
         return got
 
 
+def _moves(
+    graph: sp.csr_matrix, cur: np.ndarray, allowed: np.ndarray | None
+) -> list[tuple[int, int]]:
+    """The single-finger moves from ``cur``: ``(f, v)`` for every edge-neighbour ``v`` of finger
+    ``f``'s vertex (where ``allowed[f, v]``, when given), by finger, then by vertex index."""
+    moves: list[tuple[int, int]] = []
+    for f in range(len(cur)):
+        nb = graph.indices[graph.indptr[cur[f]] : graph.indptr[cur[f] + 1]]
+        if allowed is not None:
+            nb = nb[allowed[f, nb]]
+        moves += [(f, int(v)) for v in np.sort(nb)]
+    return moves
+
+
 def steepest_ascent(
     score: Score,
     graph: sp.csr_matrix,
@@ -246,16 +260,12 @@ def steepest_ascent(
     best = score(cur)
     for _ in range(max_iter):
         move: tuple[float, int, int] | None = None
-        for f in range(len(cur)):
-            nb = graph.indices[graph.indptr[cur[f]] : graph.indptr[cur[f] + 1]]
-            if allowed is not None:
-                nb = nb[allowed[f, nb]]
-            for v in np.sort(nb):
-                trial = cur.copy()
-                trial[f] = v
-                q = score(trial)
-                if q > best and (move is None or q > move[0]):
-                    move = (q, f, int(v))
+        for f, v in _moves(graph, cur, allowed):
+            trial = cur.copy()
+            trial[f] = v
+            q = score(trial)
+            if q > best and (move is None or q > move[0]):
+                move = (q, f, v)
         if move is None:
             break
         best, f, v = move
@@ -288,12 +298,7 @@ def first_ascent(
     cache = getattr(score, "cache", None)
     spent0 = len(cache) if cache is not None else 0
     while cache is None or len(cache) - spent0 < budget:
-        moves = []
-        for f in range(len(cur)):
-            nb = graph.indices[graph.indptr[cur[f]] : graph.indptr[cur[f] + 1]]
-            if allowed is not None:
-                nb = nb[allowed[f, nb]]
-            moves += [(f, int(v)) for v in np.sort(nb)]
+        moves = _moves(graph, cur, allowed)
         for k in rng.permutation(len(moves)):
             f, v = moves[k]
             trial = cur.copy()
