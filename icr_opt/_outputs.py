@@ -408,7 +408,7 @@ def _one_step() -> Iterator[None]:
             yield
         finally:
             _STATE.renaming = False
-    if _DEFERRED:
+    if _DEFERRED and threading.current_thread() is threading.main_thread():  # its own signal
         signum = _DEFERRED[0]
         _DEFERRED.clear()
         terminate = getattr(_STATE, "terminate", None)

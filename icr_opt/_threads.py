@@ -41,8 +41,6 @@ def usable_cpus() -> int:
     return os.cpu_count() or 1
 
 
-#: Whether :func:`bound_to` binds at all (a setting for the whole process).
-PIN = True
 #: How many batch jobs (:mod:`icr_opt.batch`, one worker a core) run inside :func:`unpinned`
 #: now: while any does, :func:`bound_to` binds nothing, or every worker would put its patch
 #: hull on the same first CPU. A count, so that jobs in concurrent threads cannot leave it set.
@@ -67,9 +65,9 @@ def unpinned() -> Iterator[None]:
 def bound_to(k: int) -> Iterator[None]:
     """Bind the calling thread to the ``k``-th CPU it may use (cyclically) for the block, then
     release it to all of them again; a no-op where the OS has no affinity call or refuses, or
-    :data:`PIN` is off."""
+    inside :func:`unpinned`."""
     cpus: list[int] = []
-    if PIN and not _unpinned and hasattr(os, "sched_setaffinity"):
+    if not _unpinned and hasattr(os, "sched_setaffinity"):
         try:
             cpus = sorted(os.sched_getaffinity(0))
             os.sched_setaffinity(0, {cpus[k % len(cpus)]})
