@@ -1,9 +1,10 @@
 """Warm-up for :mod:`icr_opt.batch` workers (not public; importing it does the work).
 
-The forkserver imports this module once, before it forks any worker: it grows regions on a
-small icosphere with each inclusion test, by both growth paths (and the small hull once), so the compiled kernels, the qhull and LP code
-paths and their imports are loaded in the server and every forked worker starts warm. Any
-failure is ignored: a worker that starts cold is only slower.
+The forkserver imports this module once (through :mod:`icr_opt._batch_worker`), before it forks
+any worker: it grows regions on a small icosphere with each inclusion test, by both growth paths
+(and the small hull once), so the compiled kernels, the qhull and LP code paths and their
+imports are loaded in the server and every forked worker starts warm. Any failure is ignored: a
+worker that starts cold is only slower.
 """
 
 from __future__ import annotations

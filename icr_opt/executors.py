@@ -6,8 +6,9 @@ finishes. :func:`runner_for` picks one:
 - ``SerialRunner``: this process, one job after another (``processes=1``).
 - ``PoolRunner``: the local process pool (the default), one worker a core. Workers start with
   ``forkserver`` where the platform has it, else ``spawn``; never a plain ``fork`` of a process
-  that may hold threads. The forkserver imports the pipeline and grows one tiny region set
-  (:mod:`icr_opt._batch_warmup`) once, so every worker forks warm. Workers ignore SIGINT; on
+  that may hold threads. The forkserver imports the pipeline, grows one tiny region set and
+  sets malloc to keep freed memory (:mod:`icr_opt._batch_worker`) once, so every worker forks
+  warm and keeps its memory from job to job. Workers ignore SIGINT; on
   Ctrl-C, an error or an early close the queued jobs are cancelled and every worker is
   terminated and joined.
 - ``FuturesRunner``: any :class:`concurrent.futures.Executor` the caller owns.
@@ -62,7 +63,7 @@ PRELOAD = (
     "icr_opt.backends.highs_",
     "icr_opt.batch",
     "icr_opt.executors",
-    "icr_opt._batch_warmup",  # grows one tiny region set, so workers fork with warm kernels
+    "icr_opt._batch_worker",  # grows one tiny region set and sets malloc: workers fork ready
 )
 
 Task = tuple[int, Job]
@@ -134,7 +135,7 @@ def _init_worker(preload: Sequence[Job], parent: int | None = None) -> None:
 
         args = (parent, os.getppid())
         threading.Thread(target=_watch, args=args, name="icr-opt-watch", daemon=True).start()
-    import icr_opt._batch_warmup  # noqa: F401 - already done in a forkserver; spawn pays here
+    import icr_opt._batch_worker  # noqa: F401 - already done in a forkserver; spawn pays here
 
     from .batch import _surface
 
@@ -447,7 +448,7 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     with dask.config.set(config):  # for the cluster's whole life: some are read as it runs
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-            silence_logs=logging.ERROR, preload=["icr_opt._batch_warmup"],
+            silence_logs=logging.ERROR, preload=["icr_opt._batch_worker"],
         )  # fmt: skip
         try:
             client = Client(cluster)

@@ -39,3 +39,30 @@ def worker_settings() -> tuple[object, object]:
     return dask.config.get("distributed.worker.profile.enabled"), os.environ.get(
         "MALLOC_TRIM_THRESHOLD_"
     )
+
+
+def kept_after_free(size: int = 16 << 20) -> int:
+    """Bytes glibc's malloc keeps at the top of its heap once a block of ``size`` bytes, written
+    and freed, is gone (``mallinfo2().keepcost``): at least ``size`` where it keeps freed
+    memory (:func:`icr_opt._malloc.keep_freed_memory`), little where the block was mapped
+    apart and unmapped (glibc's default for blocks over 128 KiB), whatever the kernel's huge
+    pages. -1 where the C library has no ``mallinfo2``."""
+    import ctypes
+
+    libc = ctypes.CDLL("libc.so.6")
+    if not hasattr(libc, "mallinfo2"):
+        return -1
+
+    class Mallinfo2(ctypes.Structure):
+        _fields_ = [(name, ctypes.c_size_t) for name in (
+            "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks",
+            "fordblks", "keepcost")]  # fmt: skip
+
+    libc.malloc.restype = ctypes.c_void_p
+    libc.malloc.argtypes = [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    libc.mallinfo2.restype = Mallinfo2
+    block = libc.malloc(size)
+    ctypes.memset(block, 1, size)
+    libc.free(block)
+    return int(libc.mallinfo2().keepcost)

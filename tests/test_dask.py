@@ -184,8 +184,8 @@ def test_a_result_lost_with_its_worker_is_computed_again(client, tmp_path: Path)
 
 def test_local_cluster_runs_jobs_with_quiet_workers(monkeypatch) -> None:
     """``--dask-local``'s cluster: the regions as serial, workers without Dask's profiler and
-    with glibc's own malloc trimming."""
-    from _batch_faults import worker_settings
+    with malloc keeping freed memory (:mod:`icr_opt._malloc`)."""
+    from _batch_faults import kept_after_free, worker_settings
 
     from icr_opt.executors import local_cluster
 
@@ -195,6 +195,8 @@ def test_local_cluster_runs_jobs_with_quiet_workers(monkeypatch) -> None:
     with local_cluster(1, retries=0) as c:
         (res,) = compute_many([job], executor=c, progress=False, **COMMON)
         assert list(c.run(worker_settings).values()) == [(False, None)]
+        (kept,) = c.run(kept_after_free, 16 << 20).values()
+        assert kept == -1 or kept >= 16 << 20
     assert res.document["regions"] == _serial(job)
 
 
