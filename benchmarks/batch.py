@@ -20,14 +20,19 @@ load is in both. An executor a user already has running is started before the ba
   apart) is a cost of every batch: it is reported apart as the *cold start* and taken off the
   pool's time for the per-job overhead.
 
-Each repeat runs the same jobs in the serial loop, on a fresh pool (1 and 2 workers) and on each
-running cluster. It reports jobs per second against workers, the speedup of 2 workers over 1 for
-each executor (target >= 1.7 on 2 cores), and the per-job overhead of each 1-worker executor:
-its time (less the pool's cold start) less the serial loop's, over the jobs (target <= 5 % of
-the median job), beside the same overhead measured within the run (wall time less the jobs' own
-times, which load elsewhere on the machine inflates less). Speedup and overhead come from the
-best run of each (the one least disturbed by other work on a shared machine), and from the
-medians beside them. Regions are checked identical everywhere.
+The machine's speed drifts: on the 2-core VM the same 20 jobs took 5.3 s at one moment and 7.6 s
+a few minutes later, whatever ran them. So times are compared in pairs taken back to back, never
+across the run. Each repeat runs two *blocks*, one for the pool and one for the LocalCluster, in
+a random order; a block runs the serial loop, the 1-worker and the 2-worker executor on the same
+jobs, again in a random order (seeded by ``--seed``). Within a block:
+
+- the **speedup** is the 1-worker time over the 2-worker time (target >= 1.7 on 2 cores);
+- the **per-job overhead** is the 1-worker time (less the pool's cold start) less the serial
+  loop's, over the jobs (target <= 5 % of the median job).
+
+Both are quoted as the median over the repeats, with their range. Beside them: the overhead
+measured within each run (wall time less the jobs' own times, the machinery's own cost, which
+drift moves least), and each executor's median times. Regions are checked identical everywhere.
 
     python -m benchmarks.batch --repeats 5           # 20 grasps
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
@@ -39,6 +44,7 @@ import argparse
 import importlib.util
 import json
 import os
+import random
 import statistics
 import sys
 import time
@@ -151,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--radius", type=float, default=0.005, help="patch radius r (metres)")
     ap.add_argument("--inclusion", default="simple")
     ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster runs")
+    ap.add_argument("--seed", type=int, default=0, help="seeds the order of blocks and runs")
     ap.add_argument("--out", default=str(HERE / "results"))
     a = ap.parse_args(argv)
 
@@ -167,103 +174,125 @@ def main(argv: list[str] | None = None) -> int:
         Job.of({"surface": path, "centers": c, "conventions": "icrcpp"}, common) for c in grasps
     ]
     dask = not a.no_dask and importlib.util.find_spec("distributed") is not None
+    rng = random.Random(a.seed)
     runs: list[dict[str, Any]] = []
     regions: dict[str, list] = {}
     job_times: list[float] = []
     loads: list[float] = []
-    cold: dict[tuple[str, int], list[float]] = {("pool", 1): [], ("pool", 2): []}
+    n = a.grasps
 
-    def note(executor: str, workers: int, rep: int, dt: float, jobs_s: float, start: float) -> None:
-        runs.append(dict(executor=executor, workers=workers, repeat=rep, seconds=dt,
-                         jobs_seconds=jobs_s, cold_start_s=start,
-                         jobs_per_s=a.grasps / dt))  # fmt: skip
-        print(f"repeat {rep + 1}: {executor} x{workers} {dt:.2f} s", file=sys.stderr)
+    def note(
+        block: str, executor: str, workers: int, rep: int, dt: float, jobs_s: float, start: float
+    ) -> None:
+        runs.append(dict(block=block, executor=executor, workers=workers, repeat=rep,
+                         seconds=dt, jobs_seconds=jobs_s, cold_start_s=start,
+                         started_s=dt - start, jobs_per_s=n / (dt - start)))  # fmt: skip
+        print(f"repeat {rep + 1}, {block} block: {executor} x{workers} {dt:.2f} s", file=sys.stderr)
 
+    def serial(block: str, rep: int) -> None:
+        dt, regions["serial"], each, load = _serial(grasps, common)
+        job_times.extend(each)
+        loads.append(load)
+        note(block, "serial", 1, rep, dt, sum(each), 0.0)
+
+    def pool(w: int, rep: int, tmp: Path) -> None:
+        # the default executor: a fresh pool each run, as compute_many starts one on each call
+        start = _pool_startup(w, tmp)
+        dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
+        note("pool", "pool", w, rep, dt, js, start)
+
+    def cluster(w: int, rep: int) -> None:
+        # one cluster alive at a time (an idle one's processes would share the cores), started
+        # and warmed before the timed run, as a user's running cluster is
+        t = time.perf_counter()
+        with local_cluster(w) as client:
+            client.wait_for_workers(w)
+            client.run(run_job, 0, jobs[0])  # on every worker: the first job's costs
+            cold_dask.append(time.perf_counter() - t)
+            client.run(_forget_surfaces)  # each worker loads the mesh in the run
+            dt, regions[f"dask_{w}"], js = _timed(jobs, DaskRunner(client))
+            note("dask", "dask", w, rep, dt, js, 0.0)
+
+    cold_dask: list[float] = []
     _timed(jobs[:1], PoolRunner(1))  # starts the forkserver, which warms up once
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(a.repeats):
-            dt, regions["serial"], each, load = _serial(grasps, common)
-            job_times += each
-            loads.append(load)
-            note("serial", 1, rep, dt, sum(each), 0.0)
-            for w in (1, 2):  # the default executor: a fresh pool each run, as compute_many
-                cold[("pool", w)].append(_pool_startup(w, Path(tmp)))
-                dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
-                note("pool", w, rep, dt, js, cold[("pool", w)][-1])
-            for w in (1, 2) if dask else ():
-                # one cluster alive at a time (an idle one's processes would share the cores),
-                # started and warmed before the timed run, as a user's running cluster is
-                t = time.perf_counter()
-                with local_cluster(w) as client:
-                    client.wait_for_workers(w)
-                    client.run(run_job, 0, jobs[0])  # on every worker: the first job's costs
-                    cold.setdefault(("dask", w), []).append(time.perf_counter() - t)
-                    client.run(_forget_surfaces)  # each worker loads the mesh in the run
-                    dt, regions[f"dask_{w}"], js = _timed(jobs, DaskRunner(client))
-                    note("dask", w, rep, dt, js, 0.0)
+            blocks = ["pool", "dask"] if dask else ["pool"]
+            rng.shuffle(blocks)
+            for block in blocks:
+                order: list[Any] = ["serial", 1, 2]
+                rng.shuffle(order)
+                for k in order:
+                    if k == "serial":
+                        serial(block, rep)
+                    elif block == "pool":
+                        pool(k, rep, Path(tmp))
+                    else:
+                        cluster(k, rep)
 
     same = all(r == regions["serial"] for r in regions.values())
-    keys = sorted({(r["executor"], r["workers"]) for r in runs})
 
-    def median_of(key: tuple[str, int], f: Any) -> float:
-        return statistics.median(f(r) for r in runs if (r["executor"], r["workers"]) == key)
+    def at(block: str, executor: str, workers: int, rep: int) -> dict[str, Any]:
+        return next(r for r in runs if (r["block"], r["executor"], r["workers"], r["repeat"])
+                    == (block, executor, workers, rep))  # fmt: skip
 
-    def best_of(key: tuple[str, int], f: Any) -> float:
-        return min(f(r) for r in runs if (r["executor"], r["workers"]) == key)
+    def spread(values: list[float]) -> dict[str, float]:
+        return dict(median=statistics.median(values), min=min(values), max=max(values))
 
-    med = {k: median_of(k, lambda r: r["seconds"]) for k in keys}
-    # the executor started: a run less its own cold start (the pool's start-up; 0 for Dask);
-    # the best run is the one least disturbed by other work on a shared machine
-    warm = {k: median_of(k, lambda r: r["seconds"] - r["cold_start_s"]) for k in keys}
-    best = {k: best_of(k, lambda r: r["seconds"] - r["cold_start_s"]) for k in keys}
-    inside = {
-        k: median_of(k, lambda r: r["seconds"] - r["cold_start_s"] - r["jobs_seconds"]) / a.grasps
-        for k in keys
-    }
-    start = {k: statistics.median(v) for k, v in cold.items() if v}
     job_s = statistics.median(job_times)
     load_s = statistics.median(loads)
-    print(
-        "\n| executor | workers | median s | best s | jobs/s | speedup 2 vs 1 | overhead ms/job vs"
-        " the serial loop | in the run ms/job | cold start s |"
-    )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     summary: dict[str, Any] = {}
-    cell = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
     for e in ("serial", "pool", "dask"):
         for w in (1, 2):
-            if (e, w) not in med:
+            mine = [r for r in runs if (r["executor"], r["workers"]) == (e, w)]
+            if not mine:
                 continue
-            one = w == 1 and e != "serial"
-            row: dict[str, Any] = dict(median_s=med[(e, w)], started_median_s=warm[(e, w)],
-                                       started_best_s=best[(e, w)], cold_start_s=start.get((e, w)),
-                                       jobs_per_s=a.grasps / best[(e, w)])  # fmt: skip
-            for stat, t in (("best", best), ("median", warm)):
-                row[f"speedup_{stat}"] = t[(e, 1)] / t[(e, w)] if w == 2 else None
-                row[f"overhead_ms_{stat}"] = (
-                    (t[(e, w)] - t[("serial", 1)]) / a.grasps * 1e3 if one else None
+            row: dict[str, Any] = dict(
+                median_s=statistics.median(r["seconds"] for r in mine),
+                started_median_s=statistics.median(r["started_s"] for r in mine),
+                jobs_per_s=statistics.median(r["jobs_per_s"] for r in mine),
+                cold_start_s=statistics.median(r["cold_start_s"] for r in mine) if e == "pool"
+                else statistics.median(cold_dask) if e == "dask" else None,
+                speedup=None, overhead_ms=None, overhead_in_run_ms=None,
+            )  # fmt: skip
+            reps = range(a.repeats)
+            if e != "serial" and w == 2:
+                row["speedup"] = spread([at(e, e, 1, k)["started_s"] / at(e, e, 2, k)["started_s"]
+                                         for k in reps])  # fmt: skip
+            if e != "serial" and w == 1:
+                row["overhead_ms"] = spread([
+                    (at(e, e, 1, k)["started_s"] - at(e, "serial", 1, k)["seconds"]) / n * 1e3
+                    for k in reps])  # fmt: skip
+                row["overhead_in_run_ms"] = statistics.median(
+                    (r["started_s"] - r["jobs_seconds"]) / n * 1e3 for r in mine
                 )
-            row["speedup_with_cold_start"] = med[(e, 1)] / med[(e, w)] if w == 2 else None
-            row["overhead_in_run_ms"] = inside[(e, w)] * 1e3 if one else None
             summary[f"{e}_{w}"] = row
 
-            def two(k: str, f: str, row: dict[str, Any] = row) -> str:
-                if row[f"{k}_best"] is None:
-                    return "-"
-                return f"{row[f'{k}_best']:{f}} ({row[f'{k}_median']:{f}})"
+    def cell(v: Any, f: str) -> str:
+        if v is None:
+            return "-"
+        if isinstance(v, dict):
+            return f"{v['median']:{f}} ({v['min']:{f}} to {v['max']:{f}})"
+        return format(v, f)
 
-            print(f"| {e} | {w} | {med[(e, w)]:.2f} | {best[(e, w)]:.2f} | {row['jobs_per_s']:.2f} |"
-                  f" {two('speedup', '.2f')} | {two('overhead_ms', '.1f')} |"
-                  f" {cell(row['overhead_in_run_ms'], '.1f')} |"
-                  f" {cell(row['cold_start_s'], '.2f')} |")  # fmt: skip
     print(
-        f"\n{a.grasps} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}; median job "
-        f"{job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms), mesh load "
+        "\n| executor | workers | median s | jobs/s | speedup 2 vs 1 | overhead ms/job vs the"
+        " serial loop | in the run ms/job | cold start s |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for key, row in summary.items():
+        e, w = key.rsplit("_", 1)
+        print(f"| {e} | {w} | {row['median_s']:.2f} | {row['jobs_per_s']:.2f} |"
+              f" {cell(row['speedup'], '.2f')} | {cell(row['overhead_ms'], '.1f')} |"
+              f" {cell(row['overhead_in_run_ms'], '.1f')} | {cell(row['cold_start_s'], '.2f')} |")  # fmt: skip
+    print(
+        f"\n{n} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}, {a.repeats} repeats; median "
+        f"job {job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms), mesh load "
         f"{load_s * 1e3:.0f} ms (in the serial loop and once in each worker); regions "
-        f"identical: {same}. Best s, jobs/s, speedup and overhead are with the executor started "
-        "(the pool's cold start, paid by every compute_many call, taken off); speedup and "
-        "overhead from the best runs (from the medians in brackets); the LocalCluster's cold "
-        "start (start-up and first job) is paid once."
+        f"identical: {same}. Speedup and overhead are medians over the repeats of pairs timed "
+        "back to back in one block (range in brackets), with the executor started: jobs/s and "
+        "the overhead leave out the pool's cold start, paid by every compute_many call; the "
+        "LocalCluster's cold start (start-up and first job) is paid once."
     )
     doc = {
         "benchmark": "batch",
@@ -275,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
         "summary": summary,
         "median_job_s": job_s,
         "mesh_load_s": load_s,
-        "cold_start_s": {f"{e}_{w}": v for (e, w), v in start.items()},
+        "seed": a.seed,
         "targets": {"speedup_2_workers": 1.7, "overhead_fraction_of_job": 0.05},
         "regions_identical": same,
         "machine": machine(),
