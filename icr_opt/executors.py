@@ -408,10 +408,10 @@ def _need_distributed() -> None:
 
 #: Dask settings for a cluster that runs batch jobs, whose workers take every core: Dask's own
 #: background work stays small (no statistical profiler sampling the job's stack every 10 ms;
-#: event-loop ticks, memory and system monitors at 1-2 s, not every 20-500 ms), and workers
-#: keep glibc's adaptive malloc thresholds (Dask's fixed trim threshold turns them off, so
-#: every large array is mapped and faulted in afresh). docs/batch.md has the figures and the
-#: same settings for ``dask worker``.
+#: event-loop ticks, memory and system monitors at 1-2 s, not every 20-500 ms), and the nanny
+#: sets no ``MALLOC_TRIM_THRESHOLD_``, which would override the workers' own malloc setting
+#: (:mod:`icr_opt._malloc`). docs/batch.md has the figures and the same settings for
+#: ``dask worker``.
 WORKER_CONFIG: dict[str, Any] = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
