@@ -95,3 +95,17 @@ def test_quick_runs_keep_away_from_the_committed_results() -> None:
     assert ap.parse_args([]).out == str(RESULTS)
     assert ap.parse_args(["--quick", "--out", "x"]).out == "x"
     assert "results/quick/" in (RESULTS.parent.parent / ".gitignore").read_text()
+
+
+def test_fresh_memory_runs() -> None:
+    """``benchmarks.fresh_memory`` (no files: a table of first and second writes)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "benchmarks.fresh_memory", "--mb", "16", "--sleep", "0",
+         "--repeats", "1"],
+        cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = [
+        line for line in proc.stdout.splitlines() if line.startswith("| ") and "s |" not in line
+    ]
+    assert "|---|" in proc.stdout and len(rows) == 2
