@@ -17,6 +17,11 @@ Where they run is an executor (:mod:`icr_opt.executors`): this process, the loca
   job asks ``verify``).
 - Centres must be vertex indices: a fractional, boolean or out-of-range centre is that job's
   :class:`~icr_opt.exceptions.InputError`, never rounded.
+- Instead of centres a job may choose its prototype as ``icr-opt regions`` does
+  (:data:`PROTOTYPE_KEYS`): ``points`` (3-D points, each snapped to its nearest vertex),
+  ``near`` (fingertip hints refined within ``window`` for a large ``d_I``) or
+  ``prototype="auto"`` (a search of the whole surface for ``fingers`` fingers, seed 0), all by
+  :mod:`icr_opt.synthesis` in the worker; the document then has a ``prototype_search`` key.
 - ``errors="return"`` turns every failure of a job into a result with its error, whatever the
   exception, and a job whose worker died more than ``retries`` times into a
   :class:`~icr_opt.exceptions.WorkerLost` result.
@@ -74,7 +79,12 @@ JOB_PARAMETERS = frozenset(
 #: Job keys that act after the regions: sample and certify ``verify`` family members.
 FAMILY_PARAMETERS = frozenset({"verify", "seed"})
 #: Convention choices that override the profile's (as ``icr-opt regions --origin`` etc.).
-SURFACE_OPTIONS = frozenset({"origin", "normals", "patch_metric", "center_wrench", "fix_normals"})
+SURFACE_OPTIONS = frozenset(
+    {"origin", "normals", "patch_metric", "center_wrench", "shared_zones", "fix_normals"}
+)
+#: Job keys that choose the prototype instead of ``centers`` (``icr-opt regions --points``,
+#: ``--near`` / ``--window``, ``--prototype auto`` / ``--fingers``).
+PROTOTYPE_KEYS = frozenset({"points", "near", "window", "prototype", "fingers"})
 #: Job keys that choose the surface rather than a compute_regions argument.
 SURFACE_KEYS = frozenset({"surface", "centers", "conventions", "scale", "name"}) | SURFACE_OPTIONS
 
@@ -105,7 +115,11 @@ class Job:
         A label kept in the result (default: the surface spec).
     options : dict
         Overrides of the profile (:data:`SURFACE_OPTIONS`: ``origin``, ``normals``,
-        ``patch_metric``, ``center_wrench``) and ``fix_normals``.
+        ``patch_metric``, ``center_wrench``, ``shared_zones``) and ``fix_normals``.
+    choose : dict
+        How the worker chooses the prototype when ``centers`` is empty
+        (:data:`PROTOTYPE_KEYS`: ``points``; ``near`` and ``window``; ``prototype`` and
+        ``fingers``).
     """
 
     surface: str
@@ -115,6 +129,7 @@ class Job:
     scale: float = 1.0
     name: str | None = None
     options: Mapping[str, Any] = field(default_factory=dict)
+    choose: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
     def of(cls, spec: Job | Mapping[str, Any], common: Mapping[str, Any] | None = None) -> Job:
@@ -138,6 +153,7 @@ class Job:
                 "scale": spec.scale,
                 "name": spec.name,
                 **dict(spec.options),
+                **dict(spec.choose),
                 **dict(spec.params),
             }
         elif isinstance(spec, Mapping):
@@ -148,8 +164,14 @@ class Job:
         surf_keys = {k: common.pop(k) for k in list(common) if k in SURFACE_KEYS - {"centers"}}
         for k, v in surf_keys.items():
             fields.setdefault(k, v)
+        choose = {k: fields.pop(k) for k in list(fields) if k in PROTOTYPE_KEYS}
+        if "centers" not in fields and choose:
+            fields["centers"] = ()
         if "surface" not in fields or "centers" not in fields:
-            raise InputError("a job needs a 'surface' (path or builtin:NAME) and 'centers'")
+            raise InputError(
+                "a job needs a 'surface' (path or builtin:NAME) and 'centers' (or 'points', "
+                "'near' or 'prototype')"
+            )
         surface = fields.pop("surface")
         if not isinstance(surface, (str, os.PathLike)):
             raise InputError(f"a job's surface must be a path or spec string, not {surface!r}")
@@ -168,7 +190,7 @@ class Job:
         if unknown:
             allowed = sorted(JOB_PARAMETERS | FAMILY_PARAMETERS | SURFACE_KEYS)
             raise InputError(f"unknown job parameter(s) {unknown}; use {allowed}")
-        return cls(os.fspath(surface), centers, params, conventions, scale, name, options)
+        return cls(os.fspath(surface), centers, params, conventions, scale, name, options, choose)
 
     @property
     def surface_key(self) -> tuple[Any, ...]:
@@ -295,6 +317,63 @@ def check_centers(values: Sequence[Any]) -> list[int]:
     return out
 
 
+def _points(v: Any, what: str) -> np.ndarray:
+    """A job's ``points`` or ``near``: ``[[x, y, z], ...]`` or the CLI's ``"x,y,z;..."``."""
+    import numpy as np
+
+    from .synthesis import parse_points
+
+    if isinstance(v, str):
+        return parse_points(v, what)
+    try:
+        P = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        P = np.empty((0, 0))
+    if P.ndim != 2 or P.shape[0] == 0 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+        raise InputError(f"{what} must be a list of finite points [x, y, z], not {v!r}")
+    return P
+
+
+def _chosen_centres(surf: Surface, job: Job) -> tuple[list[int], dict[str, Any]]:
+    """The prototype a job chooses by ``points``, ``near`` or ``prototype="auto"`` (as
+    ``icr-opt regions`` does), and what was done, for the document's ``prototype_search``."""
+    from .synthesis import prototype, snap_points
+
+    c = dict(job.choose)
+    ways = [k for k in ("points", "near", "prototype") if c.get(k) is not None]
+    if job.centers:
+        ways.insert(0, "centers")
+    if len(ways) != 1:
+        raise InputError(
+            "give a job's prototype one way: centers, points, near or prototype"
+            + (f", not {' and '.join(ways)}" if ways else "")
+        )
+    if c.get("fingers") is not None and ways != ["prototype"]:
+        raise InputError("fingers goes with prototype: auto")
+    if c.get("window") is not None and ways != ["near"]:
+        raise InputError("window goes with near")
+    if ways == ["points"]:
+        P = _points(c["points"], "points")
+        idx, dist = snap_points(surf, P)
+        if len(set(idx.tolist())) < len(idx):
+            raise InputError("two of the points snap to the same vertex: give points apart")
+        info = {"method": "points", "points": P.tolist(), "snapped": idx.tolist(),
+                "snap_distances": dist.tolist()}  # fmt: skip
+        return [int(i) for i in idx], info
+    cw = job.options.get("center_wrench")
+    kw: dict[str, Any] = {
+        "mu": job.params.get("mu", 1.0), "cone_edges": job.params.get("cone_edges", 8),
+        "soft_mu": job.params.get("soft_mu"), "center_wrench": None if cw is None else bool(cw),
+    }  # fmt: skip
+    if ways == ["near"]:
+        g = prototype(surf, near=_points(c["near"], "near"), window=c.get("window"), **kw)
+    else:
+        if c["prototype"] != "auto":
+            raise InputError(f"prototype must be 'auto', not {c['prototype']!r}")
+        g = prototype(surf, fingers=c.get("fingers"), **kw)
+    return [int(i) for i in g.centers], g.as_dict()
+
+
 def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     import warnings
 
@@ -310,10 +389,16 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             surf = _surface(job)
-            centres = check_centers(job.centers)
+            search = None
+            if job.choose:
+                centres, search = _chosen_centres(surf, job)
+            else:
+                centres = check_centers(job.centers)
             surf.check_indices(centres)
             res = compute_regions(surf, centres, object_name=job.name or job.surface, **params)
             doc = res.to_json()
+            if search is not None:
+                doc["prototype_search"] = search
             if verify:
                 doc["family"] = res.verify_family(int(verify), seed=seed).as_dict()
     doc["parameters"]["scale"] = float(job.scale)

@@ -17,10 +17,13 @@ JOBS is either
        "mu": 1.0, "alpha": 0.5}
 
 A job's fields are the options of ``icr-opt regions``, spelled with underscores: ``surface``
-(a mesh path, relative to the JOBS file's folder, ``builtin:NAME`` or ``ycb:NAME``),
-``centers`` (vertex indices; optional for ``builtin:`` objects, whose demonstrated grasp is
-the default), ``name``, ``conventions``, ``scale``, ``origin``, ``normals``, ``patch_metric``,
-``center_wrench``, ``fix_normals``, ``mu``, ``cone_edges``, ``patch_radius``, ``alpha``,
+(a mesh path, relative to the JOBS file's folder, ``builtin:NAME`` or ``ycb:NAME``); the
+prototype, one way: ``centers`` (vertex indices), ``points`` (``[[x, y, z], ...]`` or
+``"x,y,z;..."``, each snapped to its nearest vertex), ``near`` with an optional ``window``, or
+``prototype: "auto"`` with ``fingers`` (default 4), chosen in the worker; a ``builtin:`` object
+without any of them gets its demonstrated grasp; then ``name``, ``conventions``, ``scale``,
+``origin``, ``normals``, ``patch_metric``, ``center_wrench``, ``shared_zones``,
+``fix_normals``, ``mu``, ``cone_edges``, ``patch_radius``, ``alpha``,
 ``tws_radius``, ``inclusion``, ``solver``, ``solver_opts``, ``soft_mu``, ``fallback_solver``,
 ``certify``, ``max_facets``, ``verify`` and ``seed``. Each is checked before any work: a bad
 one is exit code 2, naming the line (or the grid job) and the field. A job's centres are
@@ -65,6 +68,9 @@ from .exceptions import InputError
 __all__ = ["add_batch_parser", "cmd_batch", "read_jobs", "job_id", "Entry"]
 
 INCLUSIONS = ("simple", "exact", "exact-patch", "coulomb")
+
+#: The fields that give a job's prototype, one of them a job (``icr-opt regions``'s choices).
+CHOICES = ("centers", "points", "near", "prototype")
 
 #: Defaults filled into every job before its id is taken (those of ``icr-opt regions``).
 DEFAULTS: dict[str, Any] = {
@@ -179,6 +185,17 @@ def _centers(v: Any) -> list[Any]:
     return list(v)  # the values are the job's to check: a bad centre fails that job only
 
 
+def _points(v: Any) -> Any:
+    """``points`` / ``near``: a list of [x, y, z], or the CLI's ``"x,y,z;..."`` string."""
+    from .batch import _points as parse
+
+    try:
+        P = parse(v, "this field")
+    except InputError as exc:
+        raise _FieldError(None, " ".join(str(exc).split()).replace("this field ", "")) from None
+    return v if isinstance(v, str) else P.tolist()
+
+
 def _object(v: Any) -> dict[str, Any]:
     if not isinstance(v, dict):
         raise _FieldError(None, f"must be an object, not {json.dumps(v)}")
@@ -186,11 +203,17 @@ def _object(v: Any) -> dict[str, Any]:
 
 
 #: Every field a job may have, with its check (which returns the normalised value). A new field
-#: (the prototype options of ``icr-opt prototype``, say) is one more entry here and, where it
-#: stands in for ``centers``, a branch of :func:`normalise` and of :func:`icr_opt.batch._compute`.
+#: is one more entry here and, where it stands in for ``centers`` (as ``points``, ``near`` and
+#: ``prototype`` do), a branch of :func:`normalise` and of
+#: :func:`icr_opt.batch._chosen_centres`.
 FIELDS: dict[str, Any] = {
     "surface": _text,
     "centers": _centers,
+    "points": _points,
+    "near": _points,
+    "window": lambda v: _number(v, 0.0),
+    "prototype": _choice("auto"),
+    "fingers": lambda v: _int(v, 2),
     "name": _text,
     "conventions": _choice("paper", "icrcpp"),
     "scale": lambda v: _number(v, 0.0, True),
@@ -198,6 +221,7 @@ FIELDS: dict[str, Any] = {
     "normals": _choice("faces", "file"),
     "patch_metric": _choice("edge", "euclidean"),
     "center_wrench": _bool,
+    "shared_zones": _choice("nearest", "icrcpp", "every"),
     "fix_normals": _bool,
     "mu": lambda v: _number(v, 0.0, True),
     "cone_edges": lambda v: _int(v, 3),
@@ -240,13 +264,27 @@ def normalise(fields: Any, folder: str) -> dict[str, Any]:
         name = surface.split(":", 1)[1]
         if name not in BUILTIN:
             raise _FieldError("surface", f"unknown built-in object; use {', '.join(BUILTIN)}")
-        spec.setdefault("centers", [int(c) for c in prototype_grasp(name)])
     elif not surface.startswith("ycb:"):
         path = os.path.join(folder, surface)
         if not os.path.isfile(path):
             raise _FieldError("surface", f"no such mesh file: {path}")
-    if "centers" not in spec:
-        raise _FieldError("centers", "is required (vertex indices of the prototype grasp)")
+    ways = [k for k in CHOICES if k in spec]
+    if len(ways) > 1:
+        raise _FieldError(ways[1], f"give the prototype one way: {' or '.join(ways)}, not both")
+    if "fingers" in spec and ways != ["prototype"]:
+        raise _FieldError("fingers", "goes with prototype: auto")
+    if "window" in spec and ways != ["near"]:
+        raise _FieldError("window", "goes with near")
+    if not ways and surface.startswith("builtin:"):
+        spec["centers"] = [int(c) for c in prototype_grasp(name)]
+    elif not ways:
+        raise _FieldError(
+            "centers",
+            "is required (vertex indices of the prototype grasp), or give points, near or "
+            "prototype: auto",
+        )
+    if ways == ["prototype"]:
+        spec.setdefault("fingers", 4)
     if "alpha" in spec and "tws_radius" in spec:
         raise _FieldError("alpha", "give alpha or tws_radius, not both")
     if "alpha" not in spec and "tws_radius" not in spec:
@@ -433,7 +471,7 @@ def _base_row(e: Entry, status: str) -> dict[str, Any]:
     s = e.spec
     return {
         "id": e.id, "source": e.source, "status": status, "object": s.get("name", s["surface"]),
-        "centers": " ".join(str(c) for c in s["centers"]), "conventions": s["conventions"],
+        "centers": " ".join(str(c) for c in s.get("centers", [])), "conventions": s["conventions"],
         "scale": s["scale"], "mu": s["mu"], "cone_edges": s["cone_edges"],
         "patch_radius": s["patch_radius"], "alpha": s.get("alpha", ""),
         "tws_radius": s.get("tws_radius", ""), "inclusion": s["inclusion"],
@@ -443,6 +481,8 @@ def _base_row(e: Entry, status: str) -> dict[str, Any]:
 
 def _ok_row(e: Entry, doc: dict[str, Any]) -> dict[str, Any]:
     row = _base_row(e, "ok")
+    if doc.get("centers") is not None:  # a chosen prototype's centres are known only now
+        row["centers"] = _ints(doc["centers"])
     job = doc.get("job", {})
     sizes = doc.get("region_sizes", [])
     row.update(

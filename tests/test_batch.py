@@ -266,3 +266,27 @@ def test_pool_broken_while_the_caller_holds_a_result_loses_nothing() -> None:
     assert all(r.ok for r in out), [r.error for r in out]
     assert [r.document["regions"] for r in out] == [_serial(j) for j in jobs]
     assert runner.pools_started == 2
+
+
+def test_a_job_may_choose_its_prototype_in_the_worker() -> None:
+    """``prototype="auto"`` and ``points`` run in the pool's workers as in this process; two
+    ways at once, or a stray ``fingers``, fail that job alone."""
+    from icr_opt.batch import Job, compute_many
+
+    cup = {"surface": "builtin:cup"}
+    jobs = [
+        Job.of({**cup, "prototype": "auto", "fingers": 3}),
+        Job.of({**cup, "points": [[0, 40, 50], [0, -40, 50], [40, 0, 20]]}),
+        Job.of({**cup, "prototype": "auto", "centers": [1, 2, 3]}),
+        Job.of({**cup, "points": "0,40,50;0,-40,50", "fingers": 3}),
+    ]
+    here = compute_many(jobs[:2], processes=1, progress=False, alpha=0.5)
+    pool = compute_many(jobs, processes=2, progress=False, alpha=0.5, errors="return")
+    for a, b in zip(here, pool[:2], strict=True):
+        assert a.error is None and b.error is None
+        assert b.document["centers"] == a.document["centers"]
+        assert [r.tolist() for r in b.regions] == [r.tolist() for r in a.regions]
+        drop = lambda d: {k: v for k, v in d.items() if k != "seconds"}  # noqa: E731
+        assert drop(b.document["prototype_search"]) == drop(a.document["prototype_search"])
+    assert pool[2].error.startswith("InputError: give a job's prototype one way")
+    assert pool[3].error == "InputError: fingers goes with prototype: auto"

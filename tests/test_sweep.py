@@ -104,6 +104,18 @@ def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
         (['{"mu": 1}'], "line 1, field surface: is required"),
         ([json.dumps({"surface": PATH})], "line 1, field centers: is required"),
         ([json.dumps({"surface": PATH, "centers": 5})], "field centers: must be a non-empty list"),
+        (['{"surface": "builtin:cup", "centers": [1, 2], "prototype": "auto"}'],
+         "field prototype: give the prototype one way: centers or prototype"),
+        (['{"surface": "builtin:cup", "points": "0,0,0", "near": "0,0,0"}'],
+         "field near: give the prototype one way"),
+        (['{"surface": "builtin:cup", "fingers": 3}'], "field fingers: goes with prototype"),
+        (['{"surface": "builtin:cup", "points": "0,0,0", "window": 2}'], "field window: goes with"),
+        (['{"surface": "builtin:cup", "prototype": "auto", "fingers": 1}'], "field fingers: must be"),
+        (['{"surface": "builtin:cup", "prototype": "manual"}'], "field prototype: must be one of"),
+        (['{"surface": "builtin:cup", "points": [[0, 1]]}'], "field points: must be a list of"),
+        (['{"surface": "builtin:cup", "near": "0,0;1"}'], "field near: takes points x,y,z"),
+        (['{"surface": "builtin:cup", "near": "0,0,0", "window": -1}'], "field window: must be"),
+        (['{"surface": "builtin:cup", "shared_zones": "first"}'], "field shared_zones: must be"),
         (['{"surface": "builtin:cup", "solver": "nosuch"}'], "line 1, field solver:"),
         (['{"surface": "builtin:cup"}', '{"surface": "builtin:cup", "mu": 1.0}'],
          "JOBS line 2: the same job as line 1"),
@@ -327,3 +339,41 @@ def test_batch_help_has_an_example(capsys) -> None:
     assert exc.value.code == 0
     out = capsys.readouterr().out
     assert "example" in out and "--dask-local" in out and "--scheduler" in out
+
+
+def test_jobs_choose_their_prototype_as_regions_does(capsys, tmp_path: Path) -> None:
+    """``points``, ``near`` / ``window`` and ``prototype: auto`` / ``fingers`` instead of
+    centres: the centres :mod:`icr_opt.synthesis` gives (as ``icr-opt regions`` does), the
+    regions at them, the search in the document and the centres in summary.csv."""
+    import numpy as np
+
+    from icr_opt.datasets import load_surface
+    from icr_opt.regions import compute_regions
+    from icr_opt.synthesis import prototype, snap_points
+
+    P = [[0.0, 40.0, 50.0], [0.0, -40.0, 50.0], [40.0, 0.0, 20.0]]
+    lines = [
+        {"surface": "builtin:cup", "prototype": "auto", "fingers": 3},
+        {"surface": "builtin:cup", "near": "0,40,50;0,-40,50;40,0,20", "window": 5},
+        {"surface": "builtin:cup", "points": P, "shared_zones": "every"},
+    ]
+    jobs = _write(tmp_path / "jobs.jsonl", lines)
+    out = tmp_path / "out"
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1", "--quiet")
+    assert rc == 0, err
+    surf = load_surface("builtin:cup")
+    expected = [
+        [int(c) for c in prototype(surf, fingers=3).centers],
+        [int(c) for c in prototype(surf, near=np.array(P), window=5.0).centers],
+        [int(c) for c in snap_points(surf, np.array(P))[0]],
+    ]
+    entries = read_jobs(str(jobs))
+    assert entries[0].spec["fingers"] == 3 and "centers" not in entries[0].spec
+    for e, want, method in zip(entries, expected, ("global", "near", "points"), strict=True):
+        doc = json.loads((out / "results" / f"{e.id}.json").read_text())
+        assert doc["centers"] == want
+        assert doc["prototype_search"]["method"] == method
+        res = compute_regions(surf, want, alpha=0.5, parallel=False)
+        assert doc["regions"] == [r.tolist() for r in res.regions]
+    assert doc["conventions"]["shared_zones"] == "every"
+    assert [r["centers"] for r in _rows(out)] == [" ".join(map(str, c)) for c in expected]
