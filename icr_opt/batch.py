@@ -76,6 +76,9 @@ JOB_PARAMETERS = frozenset(
         "max_facets",
     }
 )
+#: Job keys that build the task from the object, as ``icr-opt regions --task-gravity`` does
+#: (a ``task`` that is a path is read as ``--task FILE`` is).
+TASK_KEYS = frozenset({"task_gravity", "task_disturbance", "grip_force"})
 #: Job keys that act after the regions: sample and certify ``verify`` family members.
 FAMILY_PARAMETERS = frozenset({"verify", "seed"})
 #: Convention choices that override the profile's (as ``icr-opt regions --origin`` etc.).
@@ -183,12 +186,12 @@ class Job:
         scale = fields.pop("scale", 1.0)
         name = fields.pop("name", None)
         options = {k: fields.pop(k) for k in list(fields) if k in SURFACE_OPTIONS}
-        if {"alpha", "tws_radius"} & set(fields):  # a job's own TWS radius replaces the common
+        if {"alpha", "tws_radius", "task", *TASK_KEYS} & set(fields):  # the job's own TWS wins
             common = {k: v for k, v in common.items() if k not in ("alpha", "tws_radius")}
         params = {**common, **fields}
-        unknown = sorted(set(params) - JOB_PARAMETERS - FAMILY_PARAMETERS)
+        unknown = sorted(set(params) - JOB_PARAMETERS - FAMILY_PARAMETERS - TASK_KEYS)
         if unknown:
-            allowed = sorted(JOB_PARAMETERS | FAMILY_PARAMETERS | SURFACE_KEYS)
+            allowed = sorted(JOB_PARAMETERS | FAMILY_PARAMETERS | TASK_KEYS | SURFACE_KEYS)
             raise InputError(f"unknown job parameter(s) {unknown}; use {allowed}")
         return cls(os.fspath(surface), centers, params, conventions, scale, name, options, choose)
 
@@ -374,6 +377,31 @@ def _chosen_centres(surf: Surface, job: Job) -> tuple[list[int], dict[str, Any]]
     return [int(i) for i in g.centers], g.as_dict()
 
 
+def _task_of(surf: Surface, params: dict[str, Any]) -> dict[str, Any] | None:
+    """Replace a job's task fields in ``params`` by the task they give (a file's path or the
+    object's weight, as ``icr-opt regions`` builds them); what was built, for the document."""
+    import argparse
+
+    spec = {k: params.pop(k) for k in TASK_KEYS if k in params}
+    path = params.get("task")
+    if not spec and not isinstance(path, (str, os.PathLike)):
+        return None
+    from ._cli_object import build_task
+
+    def text(v: Any) -> Any:
+        return ",".join(str(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+    a = argparse.Namespace(
+        task=os.fspath(path) if isinstance(path, (str, os.PathLike)) else None,
+        task_gravity=text(spec.get("task_gravity")),
+        task_disturbance=text(spec.get("task_disturbance")),
+        grip_force=spec.get("grip_force"),
+        alpha=params.get("alpha"), tws_radius=params.get("tws_radius"),
+    )  # fmt: skip
+    params["task"] = build_task(a, surf)
+    return a.task_info
+
+
 def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     import warnings
 
@@ -389,6 +417,7 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             surf = _surface(job)
+            task = _task_of(surf, params)
             search = None
             if job.choose:
                 centres, search = _chosen_centres(surf, job)
@@ -399,6 +428,8 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
             doc = res.to_json()
             if search is not None:
                 doc["prototype_search"] = search
+            if task is not None:
+                doc["parameters"]["task"] = task
             if verify:
                 doc["family"] = res.verify_family(int(verify), seed=seed).as_dict()
     doc["parameters"]["scale"] = float(job.scale)

@@ -24,7 +24,9 @@ prototype, one way: ``centers`` (vertex indices), ``points`` (``[[x, y, z], ...]
 without any of them gets its demonstrated grasp; then ``name``, ``conventions``, ``scale``,
 ``origin``, ``normals``, ``patch_metric``, ``center_wrench``, ``shared_zones``,
 ``fix_normals``, ``mu``, ``cone_edges``, ``patch_radius``, ``alpha``,
-``tws_radius``, ``inclusion``, ``solver``, ``solver_opts``, ``soft_mu``, ``fallback_solver``,
+``tws_radius`` (or a task: ``task``, a task file relative to the JOBS file's folder, or
+``task_gravity``, ``[mass]`` or ``[mass, dx, dy, dz]``, with ``grip_force`` and an optional
+``task_disturbance``, ``[force, torque]``), ``inclusion``, ``solver``, ``solver_opts``, ``soft_mu``, ``fallback_solver``,
 ``certify``, ``max_facets``, ``verify`` and ``seed``. Each is checked before any work: a bad
 one is exit code 2, naming the line (or the grid job) and the field. A job's centres are
 checked by the job itself (a fractional, boolean or out-of-range centre fails that job).
@@ -196,6 +198,39 @@ def _points(v: Any) -> Any:
     return v if isinstance(v, str) else P.tolist()
 
 
+def _numbers(v: Any, counts: tuple[int, ...]) -> list[float]:
+    """A list of ``counts`` finite numbers, or the CLI's comma-separated string of them."""
+    if isinstance(v, str):
+        try:
+            v = [float(x) for x in v.replace(" ", "").split(",") if x != ""]
+        except ValueError:
+            v = None
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        v = [v]
+    want = " or ".join(str(c) for c in counts)
+    if (not isinstance(v, list) or len(v) not in counts
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                       and math.isfinite(x) for x in v)):  # fmt: skip
+        raise _FieldError(None, f"must be {want} numbers, not {json.dumps(v)}")
+    return [float(x) for x in v]
+
+
+def _gravity(v: Any) -> list[float]:
+    g = _numbers(v, (1, 4))
+    if not g[0] > 0:
+        raise _FieldError(None, f"the mass must be > 0 kg, not {g[0]:g}")
+    if len(g) == 4 and not any(g[1:]):
+        raise _FieldError(None, "the gravity direction must not be zero")
+    return g
+
+
+def _disturbance(v: Any) -> list[float]:
+    ft = _numbers(v, (2,))
+    if min(ft) < 0:
+        raise _FieldError(None, f"the force and torque must be >= 0, not {json.dumps(ft)}")
+    return ft
+
+
 def _object(v: Any) -> dict[str, Any]:
     if not isinstance(v, dict):
         raise _FieldError(None, f"must be an object, not {json.dumps(v)}")
@@ -228,6 +263,10 @@ FIELDS: dict[str, Any] = {
     "patch_radius": lambda v: _number(v, 0.0),
     "alpha": lambda v: _number(v, 0.0, True, 1.0),
     "tws_radius": lambda v: _number(v, 0.0, True),
+    "task": _text,
+    "task_gravity": _gravity,
+    "task_disturbance": _disturbance,
+    "grip_force": lambda v: _number(v, 0.0, True),
     "inclusion": _choice(*INCLUSIONS),
     "solver": _backend,
     "fallback_solver": _backend,
@@ -287,11 +326,39 @@ def normalise(fields: Any, folder: str) -> dict[str, Any]:
         spec.setdefault("fingers", 4)
     if "alpha" in spec and "tws_radius" in spec:
         raise _FieldError("alpha", "give alpha or tws_radius, not both")
-    if "alpha" not in spec and "tws_radius" not in spec:
+    _check_task(spec, folder)
+    if not {"alpha", "tws_radius", "task", "task_gravity"} & set(spec):
         spec["alpha"] = 0.5
     for k, v in DEFAULTS.items():
         spec.setdefault(k, v)
     return spec
+
+
+def _check_task(spec: dict[str, Any], folder: str) -> None:
+    """The task fields' rules, those of ``icr-opt regions --task`` / ``--task-gravity``."""
+    if "task" in spec and "task_gravity" in spec:
+        raise _FieldError("task_gravity", "give task (a file) or task_gravity, not both")
+    for k in ("task_disturbance", "grip_force"):
+        if k in spec and "task_gravity" not in spec:
+            raise _FieldError(k, "goes with task_gravity")
+    if "task_gravity" in spec and "grip_force" not in spec:
+        raise _FieldError(
+            "grip_force",
+            "is required with task_gravity: the total contact force the fingers apply, in "
+            "newtons (the result's forces are fractions of it, so it sets the task's size)",
+        )
+    for k in ("task", "task_gravity"):
+        if k in spec:
+            for ball in ("alpha", "tws_radius"):
+                if ball in spec:
+                    raise _FieldError(ball, f"sets the ball TWS: not with {k}")
+    if "task" in spec:
+        from .task import load_task
+
+        try:
+            load_task(os.path.join(folder, spec["task"]))
+        except InputError as exc:
+            raise _FieldError("task", " ".join(str(exc).split())) from None
 
 
 def job_id(spec: dict[str, Any]) -> str:
@@ -308,6 +375,8 @@ def _job(spec: dict[str, Any], folder: str) -> Any:
     if not surface.startswith(("builtin:", "ycb:")):
         fields["surface"] = os.path.abspath(os.path.join(folder, surface))
     fields.setdefault("name", surface)  # the document names the object as JOBS wrote it
+    if "task" in fields:
+        fields["task"] = os.path.abspath(os.path.join(folder, fields["task"]))
     return Job.of(fields)
 
 

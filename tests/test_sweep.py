@@ -116,6 +116,20 @@ def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
         (['{"surface": "builtin:cup", "near": "0,0;1"}'], "field near: takes points x,y,z"),
         (['{"surface": "builtin:cup", "near": "0,0,0", "window": -1}'], "field window: must be"),
         (['{"surface": "builtin:cup", "shared_zones": "first"}'], "field shared_zones: must be"),
+        (['{"surface": "builtin:cup", "task_gravity": 0.2}'], "field grip_force: is required"),
+        (['{"surface": "builtin:cup", "grip_force": 10}'], "field grip_force: goes with task_"),
+        (['{"surface": "builtin:cup", "task_disturbance": [1, 1]}'], "field task_disturbance: goes"),
+        (['{"surface": "builtin:cup", "task_gravity": 0, "grip_force": 10}'],
+         "field task_gravity: the mass must be > 0"),
+        (['{"surface": "builtin:cup", "task_gravity": [1, 2], "grip_force": 10}'],
+         "field task_gravity: must be 1 or 4 numbers"),
+        (['{"surface": "builtin:cup", "task_gravity": 1, "grip_force": 10, '
+          '"task_disturbance": "1,-1"}'], "field task_disturbance: the force and torque"),
+        (['{"surface": "builtin:cup", "task_gravity": 1, "grip_force": 10, "alpha": 0.5}'],
+         "field alpha: sets the ball TWS: not with task_gravity"),
+        (['{"surface": "builtin:cup", "task": "nowhere.json", "task_gravity": 1}'],
+         "field task_gravity: give task (a file) or task_gravity"),
+        (['{"surface": "builtin:cup", "task": "nowhere.json"}'], "field task: "),
         (['{"surface": "builtin:cup", "solver": "nosuch"}'], "line 1, field solver:"),
         (['{"surface": "builtin:cup"}', '{"surface": "builtin:cup", "mu": 1.0}'],
          "JOBS line 2: the same job as line 1"),
@@ -377,3 +391,40 @@ def test_jobs_choose_their_prototype_as_regions_does(capsys, tmp_path: Path) -> 
         assert doc["regions"] == [r.tolist() for r in res.regions]
     assert doc["conventions"]["shared_zones"] == "every"
     assert [r["centers"] for r in _rows(out)] == [" ".join(map(str, c)) for c in expected]
+
+
+def test_jobs_take_the_tasks_of_regions(capsys, tmp_path: Path) -> None:
+    """``task_gravity`` (with ``grip_force`` and ``task_disturbance``) gives the regions and
+    the task of ``icr-opt regions --task-gravity``; ``task`` reads a task file as ``--task``
+    does, relative to the JOBS file."""
+    from icr_opt.datasets import load_surface
+    from icr_opt.regions import compute_regions
+    from icr_opt.task import load_task
+
+    (tmp_path / "tasks").mkdir()
+    rows = [[0.05 * s if k == i else 0.0 for k in range(6)] for i in range(6) for s in (1, -1)]
+    (tmp_path / "tasks" / "small.json").write_text(json.dumps({"wrenches": rows}))
+    lines = [
+        {"surface": "builtin:cup", "task_gravity": "0.2,0,0,-1", "grip_force": 10,
+         "task_disturbance": [0.5, 5]},
+        {"surface": "builtin:cup", "task": "tasks/small.json"},
+    ]  # fmt: skip
+    jobs = _write(tmp_path / "jobs.jsonl", lines)
+    out = tmp_path / "out"
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1", "--quiet")
+    assert rc == 0, err
+    e = read_jobs(str(jobs))
+    assert "alpha" not in e[0].spec and "alpha" not in e[1].spec
+    docs = [json.loads((out / "results" / f"{x.id}.json").read_text()) for x in e]
+    ref = tmp_path / "regions.json"
+    assert main(["regions", "builtin:cup", "--task-gravity", "0.2,0,0,-1", "--grip-force", "10",
+                 "--task-disturbance", "0.5,5", "--quiet", "--json", str(ref)]) == 0  # fmt: skip
+    capsys.readouterr()
+    want = json.loads(ref.read_text())
+    assert docs[0]["regions"] == want["regions"]
+    assert docs[0]["parameters"]["task"] == want["parameters"]["task"]
+    surf = load_surface("builtin:cup")
+    task = load_task(str(tmp_path / "tasks" / "small.json"))
+    res = compute_regions(surf, docs[1]["centers"], task=task, parallel=False)
+    assert docs[1]["regions"] == [r.tolist() for r in res.regions]
+    assert docs[1]["parameters"]["task"]["source"] == "file"
