@@ -21,7 +21,8 @@ Where they run is an executor (:mod:`icr_opt.executors`): this process, the loca
   (:data:`PROTOTYPE_KEYS`): ``points`` (3-D points, each snapped to its nearest vertex),
   ``near`` (fingertip hints refined within ``window`` for a large ``d_I``) or
   ``prototype="auto"`` (a search of the whole surface for ``fingers`` fingers, seed 0), all by
-  :mod:`icr_opt.synthesis` in the worker; the document then has a ``prototype_search`` key.
+  :mod:`icr_opt.synthesis` in the worker (one search for the jobs that share it); the document
+  then has a ``prototype_search`` key.
 - ``errors="return"`` turns every failure of a job into a result with its error, whatever the
   exception, and a job whose worker died more than ``retries`` times into a
   :class:`~icr_opt.exceptions.WorkerLost` result.
@@ -267,6 +268,9 @@ def failed(index: int, job: Job, exc: BaseException | str, attempts: int = 1) ->
 # -- the worker side ---------------------------------------------------------------------------
 
 _SURFACES: OrderedDict[tuple[Any, ...], Surface] = OrderedDict()
+#: Prototype searches a worker has done, by surface, choice and contact model (the search is
+#: deterministic, so the jobs of a grid over radii or tests share one), most recent last.
+_SEARCHES: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
 
 
 def _surface(job: Job) -> Surface:
@@ -368,12 +372,20 @@ def _chosen_centres(surf: Surface, job: Job) -> tuple[list[int], dict[str, Any]]
         "mu": job.params.get("mu", 1.0), "cone_edges": job.params.get("cone_edges", 8),
         "soft_mu": job.params.get("soft_mu"), "center_wrench": None if cw is None else bool(cw),
     }  # fmt: skip
-    if ways == ["near"]:
-        g = prototype(surf, near=_points(c["near"], "near"), window=c.get("window"), **kw)
-    else:
-        if c["prototype"] != "auto":
-            raise InputError(f"prototype must be 'auto', not {c['prototype']!r}")
-        g = prototype(surf, fingers=c.get("fingers"), **kw)
+    if ways == ["prototype"] and c["prototype"] != "auto":
+        raise InputError(f"prototype must be 'auto', not {c['prototype']!r}")
+    key = (job.surface_key, _hashable(sorted((k, _hashable(v)) for k, v in c.items())),
+           _hashable(sorted(kw.items())))  # fmt: skip
+    g = _SEARCHES.get(key)
+    if g is None:
+        if ways == ["near"]:
+            g = prototype(surf, near=_points(c["near"], "near"), window=c.get("window"), **kw)
+        else:
+            g = prototype(surf, fingers=c.get("fingers"), **kw)
+        _SEARCHES[key] = g
+        while len(_SEARCHES) > 4 * SURFACE_CACHE:
+            _SEARCHES.popitem(last=False)
+    _SEARCHES.move_to_end(key)
     return [int(i) for i in g.centers], g.as_dict()
 
 

@@ -290,3 +290,20 @@ def test_a_job_may_choose_its_prototype_in_the_worker() -> None:
         assert drop(b.document["prototype_search"]) == drop(a.document["prototype_search"])
     assert pool[2].error.startswith("InputError: give a job's prototype one way")
     assert pool[3].error == "InputError: fingers goes with prototype: auto"
+
+
+def test_a_worker_searches_a_prototype_once_for_the_jobs_that_share_it(monkeypatch) -> None:
+    """Jobs that differ only after the prototype (a grid over radii) share one search."""
+    from icr_opt import batch, synthesis
+    from icr_opt.batch import Job, run_job
+
+    calls = []
+    real = synthesis.prototype
+    monkeypatch.setattr(synthesis, "prototype", lambda *a, **k: calls.append(k) or real(*a, **k))
+    monkeypatch.setattr(batch, "_SEARCHES", type(batch._SEARCHES)())
+    spec = {"surface": "builtin:cup", "prototype": "auto", "fingers": 3, "alpha": 0.5}
+    a = run_job(0, Job.of({**spec, "patch_radius": 0.0}))
+    b = run_job(1, Job.of({**spec, "patch_radius": 3.0}))
+    c = run_job(2, Job.of({**spec, "fingers": 4}))
+    assert len(calls) == 2 and a.document["centers"] == b.document["centers"]
+    assert len(c.document["centers"]) == 4
