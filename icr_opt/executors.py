@@ -433,9 +433,13 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     import dask
     from distributed import Client, LocalCluster
 
+    # Dask's own logs stay out of the batch's output: a job's failure is the batch's to report,
+    # and a worker's heartbeat racing the cluster's close logs a traceback at ERROR level
+    # (ICR_OPT_DEBUG=1 shows them).
+    level = logging.WARNING if os.environ.get("ICR_OPT_DEBUG") else logging.CRITICAL
     for name in list(logging.root.manager.loggerDict):  # the scheduler and nannies run here
         if name.startswith("distributed"):
-            logging.getLogger(name).setLevel(logging.ERROR)
+            logging.getLogger(name).setLevel(level)
     config = {
         "distributed.scheduler.allowed-failures": retries,
         "distributed.scheduler.worker-saturation": 1.0,
@@ -448,7 +452,7 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     with dask.config.set(config):  # for the cluster's whole life: some are read as it runs
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-            silence_logs=logging.ERROR, preload=["icr_opt._batch_worker"],
+            silence_logs=level, preload=["icr_opt._batch_worker"],
         )  # fmt: skip
         try:
             client = Client(cluster)
