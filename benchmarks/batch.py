@@ -10,31 +10,36 @@ the mesh once (``load_surface``), then ``compute_regions(surf, c, parallel=False
 grasp in this process (``parallel=False`` as in the workers, so it is one core against one
 worker). Its time includes that one mesh load, and each executor's time includes each worker's
 one load of the mesh (the Dask workers' surface caches are emptied before every run), so the
-load is in both. An executor a user already has running is started before the batch:
+load is in both.
 
-- the ``distributed.LocalCluster`` of 1 and 2 worker processes is started (``local_cluster``)
-  and warmed up before each timed run, one cluster alive at a time (an idle cluster's processes
-  would share the cores); its start-up is reported apart;
-- the local process pool is what ``compute_many`` starts on every call, so its start-up (a fresh
-  pool of 1 or 2 workers from the warm forkserver running no-op jobs on a tiny mesh, timed
-  apart) is a cost of every batch: it is reported apart as the *cold start* and taken off the
-  pool's time for the per-job overhead.
+The machine's speed drifts: on the 2-core VM the same 20 jobs took 5.3 s at one moment and 8.7 s
+twenty minutes later, whatever ran them. So an executor is compared with the serial loop run
+back to back with it, in a *block* (its runs in a random order, seeded by ``--seed``), and each
+executor has its own phase, so that one's processes starting and stopping (and the memory they
+free, slow for the next fresh process to touch on this VM: ``benchmarks.fresh_memory``) do not
+fall inside another's runs:
 
-The machine's speed drifts: on the 2-core VM the same 20 jobs took 5.3 s at one moment and 7.6 s
-a few minutes later, whatever ran them. So times are compared in pairs taken back to back, never
-across the run. Each repeat runs two *blocks*, one for the pool and one for the LocalCluster, in
-a random order; a block runs the serial loop, the 1-worker and the 2-worker executor on the same
-jobs, again in a random order (seeded by ``--seed``). Within a block:
+- **the pool's phase**: every repeat is a block of the serial loop, a fresh pool of 1 and one of
+  2 workers. The pool is what ``compute_many`` starts on every call, so its start-up (a fresh
+  pool from the warm forkserver running no-op jobs on a tiny mesh, timed apart) is a cost of
+  every batch: it is reported as the *cold start* and taken off the pool's times.
+- **the cluster's phases**: a ``distributed.LocalCluster`` of 1 worker process, then one of 2
+  (one alive at a time: an idle cluster's processes would share the cores), each started and
+  warmed once, as a cluster a user has running; every repeat is a block of the serial loop and
+  the cluster. Its start-up is reported apart.
 
-- the **speedup** is the 1-worker time over the 2-worker time (target >= 1.7 on 2 cores);
-- the **per-job overhead** is the 1-worker time (less the pool's cold start) less the serial
-  loop's, over the jobs (target <= 5 % of the median job).
+From the blocks:
+
+- the **per-job overhead** of the 1-worker executor: its time less the serial loop's, over the
+  jobs (target <= 5 % of the median job);
+- the **speedup** of 2 workers over 1: of each executor's time over its own block's serial loop,
+  the 1-worker one over the 2-worker one (target >= 1.7 on 2 cores).
 
 Both are quoted as the median over the repeats, with their range. Beside them: the overhead
 measured within each run (wall time less the jobs' own times, the machinery's own cost, which
 drift moves least), and each executor's median times. Regions are checked identical everywhere.
 
-    python -m benchmarks.batch --repeats 5           # 20 grasps
+    python -m benchmarks.batch --repeats 9           # 20 grasps
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
 """
 
@@ -201,34 +206,39 @@ def main(argv: list[str] | None = None) -> int:
         dt, regions[f"pool_{w}"], js = _timed(jobs, PoolRunner(w))
         note("pool", "pool", w, rep, dt, js, start)
 
-    def cluster(w: int, rep: int) -> None:
-        # one cluster alive at a time (an idle one's processes would share the cores), started
-        # and warmed before the timed run, as a user's running cluster is
+    def cluster_phase(w: int, tmp: Path) -> None:
+        # a cluster a user has running: started and warmed once, then every repeat's block
+        # (the serial loop and this cluster, in a random order); one cluster alive at a time
+        # (an idle one's processes would share the cores)
         t = time.perf_counter()
         with local_cluster(w) as client:
             client.wait_for_workers(w)
             client.run(run_job, 0, jobs[0])  # on every worker: the first job's costs
             cold_dask.append(time.perf_counter() - t)
-            client.run(_forget_surfaces)  # each worker loads the mesh in the run
-            dt, regions[f"dask_{w}"], js = _timed(jobs, DaskRunner(client))
-            note("dask", "dask", w, rep, dt, js, 0.0)
+            for rep in range(a.repeats):
+                order = ["serial", "dask"]
+                rng.shuffle(order)
+                for k in order:
+                    if k == "serial":
+                        serial(f"dask_{w}", rep)
+                        continue
+                    client.run(_forget_surfaces)  # each worker loads the mesh in the run
+                    dt, regions[f"dask_{w}"], js = _timed(jobs, DaskRunner(client))
+                    note(f"dask_{w}", "dask", w, rep, dt, js, 0.0)
 
     cold_dask: list[float] = []
     _timed(jobs[:1], PoolRunner(1))  # starts the forkserver, which warms up once
     with tempfile.TemporaryDirectory() as tmp:
-        for rep in range(a.repeats):
-            blocks = ["pool", "dask"] if dask else ["pool"]
-            rng.shuffle(blocks)
-            for block in blocks:
-                order: list[Any] = ["serial", 1, 2]
-                rng.shuffle(order)
-                for k in order:
-                    if k == "serial":
-                        serial(block, rep)
-                    elif block == "pool":
-                        pool(k, rep, Path(tmp))
-                    else:
-                        cluster(k, rep)
+        for rep in range(a.repeats):  # the pool's phase
+            order: list[Any] = ["serial", 1, 2]
+            rng.shuffle(order)
+            for k in order:
+                if k == "serial":
+                    serial("pool", rep)
+                else:
+                    pool(k, rep, Path(tmp))
+        for w in (1, 2) if dask else ():  # then the cluster's
+            cluster_phase(w, Path(tmp))
 
     same = all(r == regions["serial"] for r in regions.values())
 
@@ -256,13 +266,19 @@ def main(argv: list[str] | None = None) -> int:
                 speedup=None, overhead_ms=None, overhead_in_run_ms=None,
             )  # fmt: skip
             reps = range(a.repeats)
-            if e != "serial" and w == 2:
-                row["speedup"] = spread([at(e, e, 1, k)["started_s"] / at(e, e, 2, k)["started_s"]
-                                         for k in reps])  # fmt: skip
+            block = (lambda w: "pool") if e == "pool" else (lambda w: f"dask_{w}")  # noqa: E731
+
+            def rel(w: int, k: int, e: str = e, block: Any = block) -> float:
+                """The executor's time over its block's serial loop (1: as fast)."""
+                b = block(w)
+                return at(b, e, w, k)["started_s"] / at(b, "serial", 1, k)["seconds"]
+
+            if e != "serial" and w == 2:  # the pool's pairs share a block; the cluster's do not
+                row["speedup"] = spread([rel(1, k) / rel(2, k) for k in reps])
             if e != "serial" and w == 1:
                 row["overhead_ms"] = spread([
-                    (at(e, e, 1, k)["started_s"] - at(e, "serial", 1, k)["seconds"]) / n * 1e3
-                    for k in reps])  # fmt: skip
+                    (at(block(1), e, 1, k)["started_s"] - at(block(1), "serial", 1, k)["seconds"])
+                    / n * 1e3 for k in reps])  # fmt: skip
                 row["overhead_in_run_ms"] = statistics.median(
                     (r["started_s"] - r["jobs_seconds"]) / n * 1e3 for r in mine
                 )
@@ -289,8 +305,8 @@ def main(argv: list[str] | None = None) -> int:
         f"\n{n} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}, {a.repeats} repeats; median "
         f"job {job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms), mesh load "
         f"{load_s * 1e3:.0f} ms (in the serial loop and once in each worker); regions "
-        f"identical: {same}. Speedup and overhead are medians over the repeats of pairs timed "
-        "back to back in one block (range in brackets), with the executor started: jobs/s and "
+        f"identical: {same}. Speedup and overhead are medians over the repeats, from times "
+        "taken back to back with the serial loop in one block (range in brackets), with the executor started: jobs/s and "
         "the overhead leave out the pool's cold start, paid by every compute_many call; the "
         "LocalCluster's cold start (start-up and first job) is paid once."
     )
