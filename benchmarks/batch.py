@@ -246,6 +246,12 @@ def main(argv: list[str] | None = None) -> int:
         return next(r for r in runs if (r["block"], r["executor"], r["workers"], r["repeat"])
                     == (block, executor, workers, rep))  # fmt: skip
 
+    def pair(e: str, w: int, k: int) -> tuple[float, float]:
+        """Repeat ``k``'s time of executor ``e`` with ``w`` workers (started), and its block's
+        serial loop's."""
+        block = "pool" if e == "pool" else f"dask_{w}"
+        return at(block, e, w, k)["started_s"], at(block, "serial", 1, k)["seconds"]
+
     def spread(values: list[float]) -> dict[str, float]:
         return dict(median=statistics.median(values), min=min(values), max=max(values))
 
@@ -266,19 +272,13 @@ def main(argv: list[str] | None = None) -> int:
                 speedup=None, overhead_ms=None, overhead_in_run_ms=None,
             )  # fmt: skip
             reps = range(a.repeats)
-            block = (lambda w: "pool") if e == "pool" else (lambda w: f"dask_{w}")  # noqa: E731
-
-            def rel(w: int, k: int, e: str = e, block: Any = block) -> float:
-                """The executor's time over its block's serial loop (1: as fast)."""
-                b = block(w)
-                return at(b, e, w, k)["started_s"] / at(b, "serial", 1, k)["seconds"]
-
             if e != "serial" and w == 2:  # the pool's pairs share a block; the cluster's do not
-                row["speedup"] = spread([rel(1, k) / rel(2, k) for k in reps])
+                row["speedup"] = spread([
+                    (pair(e, 1, k)[0] / pair(e, 1, k)[1]) / (pair(e, 2, k)[0] / pair(e, 2, k)[1])
+                    for k in reps])  # fmt: skip
             if e != "serial" and w == 1:
-                row["overhead_ms"] = spread([
-                    (at(block(1), e, 1, k)["started_s"] - at(block(1), "serial", 1, k)["seconds"])
-                    / n * 1e3 for k in reps])  # fmt: skip
+                row["overhead_ms"] = spread([(pair(e, 1, k)[0] - pair(e, 1, k)[1]) / n * 1e3
+                                             for k in reps])  # fmt: skip
                 row["overhead_in_run_ms"] = statistics.median(
                     (r["started_s"] - r["jobs_seconds"]) / n * 1e3 for r in mine
                 )

@@ -216,19 +216,11 @@ def resolve_centers(a: argparse.Namespace, surf: Any) -> list[int]:
         )
     if given == ["centers"]:
         return list(a.centers)
-    from .synthesis import parse_points, prototype, snap_points
+    from .synthesis import parse_points, prototype, snap_distinct
 
     if given == ["points"]:
         P = parse_points(a.points, "--points")
-        idx, dist = snap_points(surf, P)
-        seen: dict[int, int] = {}
-        for k, i in enumerate(idx.tolist()):
-            if i in seen:
-                raise InputError(
-                    f"--points {seen[i] + 1} and {k + 1} snap to the same vertex {i}: give points "
-                    "apart, on the surface (see icr-opt inspect for the mesh's size)"
-                )
-            seen[i] = k
+        idx, dist = snap_distinct(surf, P, "--points")
         for k, (p, i, d) in enumerate(zip(P, idx, dist, strict=True)):
             _say(a.quiet, f"point {k + 1} ({', '.join(f'{x:g}' for x in p)}) -> vertex {int(i)}"
                  f" at distance {d:.4g}")  # fmt: skip

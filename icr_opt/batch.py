@@ -344,7 +344,7 @@ def _points(v: Any, what: str) -> np.ndarray:
 def _chosen_centres(surf: Surface, job: Job) -> tuple[list[int], dict[str, Any]]:
     """The prototype a job chooses by ``points``, ``near`` or ``prototype="auto"`` (as
     ``icr-opt regions`` does), and what was done, for the document's ``prototype_search``."""
-    from .synthesis import prototype, snap_points
+    from .synthesis import prototype, snap_distinct
 
     c = dict(job.choose)
     ways = [k for k in ("points", "near", "prototype") if c.get(k) is not None]
@@ -361,9 +361,7 @@ def _chosen_centres(surf: Surface, job: Job) -> tuple[list[int], dict[str, Any]]
         raise InputError("window goes with near")
     if ways == ["points"]:
         P = _points(c["points"], "points")
-        idx, dist = snap_points(surf, P)
-        if len(set(idx.tolist())) < len(idx):
-            raise InputError("two of the points snap to the same vertex: give points apart")
+        idx, dist = snap_distinct(surf, P, "points")
         info = {"method": "points", "points": P.tolist(), "snapped": idx.tolist(),
                 "snap_distances": dist.tolist()}  # fmt: skip
         return [int(i) for i in idx], info

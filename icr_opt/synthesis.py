@@ -55,6 +55,7 @@ from .surface import Surface
 __all__ = [
     "PrototypeGrasp",
     "prototype",
+    "snap_distinct",
     "snap_points",
     "steepest_ascent",
     "signed_radius",
@@ -168,6 +169,28 @@ def snap_points(surface: Surface, points: Any) -> tuple[np.ndarray, np.ndarray]:
     valid = np.flatnonzero(surface.valid)
     dist, k = cKDTree(surface.vertices[valid]).query(P)
     return valid[np.asarray(k, dtype=np.int64)], np.asarray(dist, dtype=float)
+
+
+def snap_distinct(
+    surface: Surface, points: Any, what: str = "points"
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`snap_points`, refusing two points that snap to one vertex (one finger each).
+
+    Raises
+    ------
+    InputError
+        Naming the two points (from 1) and the vertex, with ``what`` as the option's name.
+    """
+    idx, dist = snap_points(surface, points)
+    seen: dict[int, int] = {}
+    for k, i in enumerate(idx.tolist()):
+        if i in seen:
+            raise InputError(
+                f"{what} {seen[i] + 1} and {k + 1} snap to the same vertex {i}: give points "
+                "apart, on the surface (see icr-opt inspect for the mesh's size)"
+            )
+        seen[i] = k
+    return idx, dist
 
 
 # -- scores -----------------------------------------------------------------------------------
