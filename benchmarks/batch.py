@@ -35,11 +35,16 @@ From the blocks:
 - the **speedup** of 2 workers over 1: of each executor's time over its own block's serial loop,
   the 1-worker one over the 2-worker one (target >= 1.7 on 2 cores).
 
-Both are quoted as the median over the repeats, with their range. Beside them: the overhead
-measured within each run (wall time less the jobs' own times, the machinery's own cost, which
-drift moves least), and each executor's median times. Regions are checked identical everywhere.
+Both are quoted as the median over the repeats, with their range and a distribution-free 95 %
+confidence interval of the median (from order statistics: :func:`median_ci`). A target is
+*met* when the whole interval meets it, *missed* when none of it does, and *undecided* (run
+more repeats) otherwise: single blocks swing by 20-40 % on this VM, so a median of a few
+blocks decides nothing near a 5 % target. Beside them: the overhead measured within each run
+(wall time less the jobs' own times, the machinery's own cost, which drift moves least), and
+each executor's median times. Regions are checked identical everywhere.
 
-    python -m benchmarks.batch --repeats 9           # 20 grasps
+    python -m benchmarks.batch --repeats 25                  # 20 grasps, about 20 minutes
+    python -m benchmarks.batch --repeats 25 --phases dask_1  # one phase: overhead on Dask
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
 """
 
@@ -61,6 +66,12 @@ from ._common import machine
 HERE = Path(__file__).resolve().parent
 DATA = Path(os.environ.get("ICR_REFERENCE_DATA", HERE.parent / "tests" / "data" / "icrcpp"))
 MODEL = "RedCup_5k"
+#: The benchmark's phases, in the order they run (see the module).
+PHASES = ("pool", "dask_1", "dask_2")
+#: Issue 25's targets on 2 cores: 2 workers against 1, and the 1-worker executor's per-job
+#: overhead against the serial loop, as a fraction of the median job.
+SPEEDUP_TARGET = 1.7
+OVERHEAD_TARGET = 0.05
 
 
 def make_grasps(n: int, seed: int = 0, steps: int = 4) -> list[list[int]]:
@@ -93,6 +104,32 @@ def make_grasps(n: int, seed: int = 0, steps: int = 4) -> list[list[int]]:
             seen.add(key)
             out.append(centres)
     return out
+
+
+def median_ci(values: list[float], level: float = 0.95) -> tuple[float, float]:
+    """A distribution-free confidence interval of the median of ``values``: the order
+    statistics ``x[k-1]`` and ``x[n-k]`` (sorted, 0-based) for the largest ``k`` with
+    ``P(Binomial(n, 1/2) < k) <= (1 - level) / 2``. Under 6 values no ``k`` reaches 95 %:
+    the interval is then the whole range, and says so by its width."""
+    from scipy.stats import binom
+
+    x = sorted(values)
+    n = len(x)
+    k = 1
+    while k < n // 2 and binom.cdf(k, n, 0.5) <= (1 - level) / 2:  # P(B <= k) = P(B < k + 1)
+        k += 1
+    return x[k - 1], x[n - k]
+
+
+def verdict(ci: tuple[float, float], target: float, at_most: bool, n: int = 6) -> str:
+    """``met`` when the whole interval meets the target, ``missed`` when none of it does,
+    ``undecided`` otherwise (more repeats narrow the interval) and under 6 repeats ``n``,
+    whose interval falls short of 95 %."""
+    lo, hi = ci
+    if n < 6:
+        return "undecided"
+    good, bad = (hi <= target, lo > target) if at_most else (lo >= target, hi < target)
+    return "met" if good else "missed" if bad else "undecided"
 
 
 def _serial(
@@ -162,9 +199,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--radius", type=float, default=0.005, help="patch radius r (metres)")
     ap.add_argument("--inclusion", default="simple")
     ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster runs")
+    ap.add_argument("--phases", default=",".join(PHASES),
+                    help=f"the phases to run, comma-separated (default: {','.join(PHASES)})")  # fmt: skip
     ap.add_argument("--seed", type=int, default=0, help="seeds the order of blocks and runs")
     ap.add_argument("--out", default=str(HERE / "results"))
     a = ap.parse_args(argv)
+    phases = [p.strip() for p in a.phases.split(",") if p.strip()]
+    if not phases or set(phases) - set(PHASES):
+        ap.error(f"--phases takes some of {','.join(PHASES)}, not {a.phases!r}")
 
     import tempfile
 
@@ -227,9 +269,10 @@ def main(argv: list[str] | None = None) -> int:
                     note(f"dask_{w}", "dask", w, rep, dt, js, 0.0)
 
     cold_dask: list[float] = []
-    _timed(jobs[:1], PoolRunner(1))  # starts the forkserver, which warms up once
     with tempfile.TemporaryDirectory() as tmp:
-        for rep in range(a.repeats):  # the pool's phase
+        if "pool" in phases:
+            _timed(jobs[:1], PoolRunner(1))  # starts the forkserver, which warms up once
+        for rep in range(a.repeats if "pool" in phases else 0):  # the pool's phase
             order: list[Any] = ["serial", 1, 2]
             rng.shuffle(order)
             for k in order:
@@ -238,7 +281,8 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     pool(k, rep, Path(tmp))
         for w in (1, 2) if dask else ():  # then the cluster's
-            cluster_phase(w, Path(tmp))
+            if f"dask_{w}" in phases:
+                cluster_phase(w, Path(tmp))
 
     same = all(r == regions["serial"] for r in regions.values())
 
@@ -252,8 +296,11 @@ def main(argv: list[str] | None = None) -> int:
         block = "pool" if e == "pool" else f"dask_{w}"
         return at(block, e, w, k)["started_s"], at(block, "serial", 1, k)["seconds"]
 
-    def spread(values: list[float]) -> dict[str, float]:
-        return dict(median=statistics.median(values), min=min(values), max=max(values))
+    def spread(values: list[float], target: float, at_most: bool) -> dict[str, Any]:
+        ci = median_ci(values)
+        return dict(median=statistics.median(values), min=min(values), max=max(values),
+                    ci95=list(ci), target=target,
+                    verdict=verdict(ci, target, at_most, len(values)))  # fmt: skip
 
     job_s = statistics.median(job_times)
     load_s = statistics.median(loads)
@@ -272,13 +319,15 @@ def main(argv: list[str] | None = None) -> int:
                 speedup=None, overhead_ms=None, overhead_in_run_ms=None,
             )  # fmt: skip
             reps = range(a.repeats)
-            if e != "serial" and w == 2:  # the pool's pairs share a block; the cluster's do not
+            both = any(r["executor"] == e and r["workers"] == 1 for r in runs)
+            if e != "serial" and w == 2 and both:  # the pool's pairs share a block, not Dask's
                 row["speedup"] = spread([
                     (pair(e, 1, k)[0] / pair(e, 1, k)[1]) / (pair(e, 2, k)[0] / pair(e, 2, k)[1])
-                    for k in reps])  # fmt: skip
+                    for k in reps], SPEEDUP_TARGET, at_most=False)  # fmt: skip
             if e != "serial" and w == 1:
                 row["overhead_ms"] = spread([(pair(e, 1, k)[0] - pair(e, 1, k)[1]) / n * 1e3
-                                             for k in reps])  # fmt: skip
+                                             for k in reps], OVERHEAD_TARGET * job_s * 1e3,
+                                            at_most=True)  # fmt: skip
                 row["overhead_in_run_ms"] = statistics.median(
                     (r["started_s"] - r["jobs_seconds"]) / n * 1e3 for r in mine
                 )
@@ -288,7 +337,8 @@ def main(argv: list[str] | None = None) -> int:
         if v is None:
             return "-"
         if isinstance(v, dict):
-            return f"{v['median']:{f}} ({v['min']:{f}} to {v['max']:{f}})"
+            lo, hi = v["ci95"]
+            return f"{v['median']:{f}} [{lo:{f}}, {hi:{f}}] {v['verdict']}"
         return format(v, f)
 
     print(
@@ -306,7 +356,10 @@ def main(argv: list[str] | None = None) -> int:
         f"job {job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms), mesh load "
         f"{load_s * 1e3:.0f} ms (in the serial loop and once in each worker); regions "
         f"identical: {same}. Speedup and overhead are medians over the repeats, from times "
-        "taken back to back with the serial loop in one block (range in brackets), with the executor started: jobs/s and "
+        "taken back to back with the serial loop in one block, with their 95 % confidence "
+        "interval in brackets and the verdict against the target (speedup >= "
+        f"{SPEEDUP_TARGET}, overhead <= {OVERHEAD_TARGET:.0%} of the median job); the "
+        "executor is started: jobs/s and "
         "the overhead leave out the pool's cold start, paid by every compute_many call; the "
         "LocalCluster's cold start (start-up and first job) is paid once."
     )
@@ -321,7 +374,10 @@ def main(argv: list[str] | None = None) -> int:
         "median_job_s": job_s,
         "mesh_load_s": load_s,
         "seed": a.seed,
-        "targets": {"speedup_2_workers": 1.7, "overhead_fraction_of_job": 0.05},
+        "targets": {
+            "speedup_2_workers": SPEEDUP_TARGET,
+            "overhead_fraction_of_job": OVERHEAD_TARGET,
+        },
         "regions_identical": same,
         "machine": machine(),
     }

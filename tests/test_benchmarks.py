@@ -109,3 +109,25 @@ def test_fresh_memory_runs() -> None:
         line for line in proc.stdout.splitlines() if line.startswith("| ") and "s |" not in line
     ]
     assert "|---|" in proc.stdout and len(rows) == 2
+
+
+def test_the_batch_benchmarks_median_interval_is_the_textbook_one() -> None:
+    import numpy as np
+
+    from benchmarks.batch import median_ci, verdict
+
+    x = list(range(1, 26))
+    assert median_ci(x) == (8, 18)  # n = 25: the 8th and 18th order statistics
+    assert median_ci(list(range(1, 10))) == (2, 8)  # n = 9 (96.1 %)
+    assert median_ci([3.0, 1.0, 2.0, 5.0, 4.0]) == (1.0, 5.0)  # under 6: the whole range
+    rng = np.random.default_rng(0)  # it covers the true median at least 95 % of the time
+    hits = [lo <= np.log(2) <= hi for lo, hi in (median_ci(list(rng.exponential(size=15)))
+                                                 for _ in range(2000))]  # fmt: skip
+    assert np.mean(hits) >= 0.95
+    assert verdict((10.0, 15.0), 18.5, at_most=True) == "met"
+    assert verdict((10.0, 25.0), 18.5, at_most=True) == "undecided"
+    assert verdict((20.0, 25.0), 18.5, at_most=True) == "missed"
+    assert verdict((1.75, 1.9), 1.7, at_most=False) == "met"
+    assert verdict((1.6, 1.9), 1.7, at_most=False) == "undecided"
+    assert verdict((1.5, 1.6), 1.7, at_most=False) == "missed"
+    assert verdict((20.0, 25.0), 18.5, at_most=True, n=5) == "undecided"  # too few to say
