@@ -10,7 +10,9 @@
   point or a sliver.
 
 Each refusal is an :class:`~icr_opt.exceptions.ICRError` that ``force=True`` (``--force``)
-turns off; an explicit ``max_facets`` replaces the memory check by its own limit.
+turns off; an explicit ``max_facets`` replaces the memory check by its own limit. Messages
+name the options as the caller spells them: ``style="cli"`` (``--force``) or ``"job"`` (a
+batch job's field, ``force``).
 """
 
 from __future__ import annotations
@@ -84,31 +86,42 @@ def available_memory() -> int | None:
     return min(found) if found else None
 
 
+def _option(name: str, style: str) -> str:
+    """Option ``name`` (``max_facets``) as the caller spells it: ``--max-facets`` on the
+    command line, ``max_facets`` in a batch job."""
+    return "--" + name.replace("_", "-") if style == "cli" else name
+
+
 def _diagonal(surface: Any) -> float:
     return float(np.linalg.norm(np.ptp(surface.vertices, axis=0)))
 
 
 def check_radius(
-    surface: Any, radius: float, what: str = "--patch-radius", force: bool = False
+    surface: Any,
+    radius: float,
+    what: str = "--patch-radius",
+    force: bool = False,
+    style: str = "cli",
 ) -> None:
     """The scale hint and the refusal of a radius larger than the object (see the module)."""
     if not radius > 0:
         return
     diag = _diagonal(surface)
     metres = diag < 1.0
+    scale, forced = f"{_option('scale', style)} 1000", _option("force", style)
     hint = (
         f"the mesh looks like metres (bounding-box diagonal {diag:.3g}) and {what} {radius:g} "
-        "like millimetres: use --scale 1000"
+        f"like millimetres: use {scale}"
     )
     if radius > diag and not force:
         raise InputError(
             f"{what} {radius:g} is larger than the object (bounding-box diagonal {diag:.3g}): "
             + (
-                "the mesh looks like metres and the radius like millimetres: use --scale 1000, or "
+                f"the mesh looks like metres and the radius like millimetres: use {scale}, or "
                 if metres
                 else "give a smaller radius, or "
             )
-            + "--force to go on anyway"
+            + f"{forced} to go on anyway"
         )
     if metres and radius >= MM_LOOKING_RADIUS:
         warnings.warn(hint, ScaleHintWarning, stacklevel=2)
@@ -145,6 +158,7 @@ def check_hull_memory(
     max_facets: int | None = None,
     force: bool = False,
     available: int | None = None,
+    style: str = "cli",
 ) -> Any:
     """Refuse a grasp whose GWS hull is estimated above the available memory.
 
@@ -180,7 +194,8 @@ def check_hull_memory(
     if avail is not None and est.memory_bytes > avail:
         raise HullTooLarge(
             f"the grasp wrench space: {est.describe()}, more than the {_bytes(avail)} of memory "
-            "available; use a smaller patch radius or fewer cone edges (is --scale right?), or "
-            "--max-facets N / --force to go on"
+            f"available; use a smaller patch radius or fewer cone edges (is "
+            f"{_option('scale', style)} right?), or {_option('max_facets', style)} N / "
+            f"{_option('force', style)} to go on"
         )
     return est

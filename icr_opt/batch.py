@@ -82,6 +82,10 @@ JOB_PARAMETERS = frozenset(
 TASK_KEYS = frozenset({"task_gravity", "task_disturbance", "grip_force"})
 #: Job keys that act after the regions: sample and certify ``verify`` family members.
 FAMILY_PARAMETERS = frozenset({"verify", "seed"})
+#: Job keys of the checks before the work, as ``icr-opt regions --force``: ``force`` runs a job
+#: whose patch radius is larger than the object or whose hull is estimated beyond the worker's
+#: available memory (:func:`_preflight`).
+CHECK_PARAMETERS = frozenset({"force"})
 #: Convention choices that override the profile's (as ``icr-opt regions --origin`` etc.).
 SURFACE_OPTIONS = frozenset(
     {"origin", "normals", "patch_metric", "center_wrench", "shared_zones", "fix_normals"}
@@ -190,9 +194,10 @@ class Job:
         if {"alpha", "tws_radius", "task", *TASK_KEYS} & set(fields):  # the job's own TWS wins
             common = {k: v for k, v in common.items() if k not in ("alpha", "tws_radius")}
         params = {**common, **fields}
-        unknown = sorted(set(params) - JOB_PARAMETERS - FAMILY_PARAMETERS - TASK_KEYS)
+        known = JOB_PARAMETERS | FAMILY_PARAMETERS | TASK_KEYS | CHECK_PARAMETERS
+        unknown = sorted(set(params) - known)
         if unknown:
-            allowed = sorted(JOB_PARAMETERS | FAMILY_PARAMETERS | TASK_KEYS | SURFACE_KEYS)
+            allowed = sorted(known | SURFACE_KEYS)
             raise InputError(f"unknown job parameter(s) {unknown}; use {allowed}")
         return cls(os.fspath(surface), centers, params, conventions, scale, name, options, choose)
 
@@ -412,6 +417,27 @@ def _task_of(surf: Surface, params: dict[str, Any]) -> dict[str, Any] | None:
     return a.task_info
 
 
+def _preflight(
+    surf: Surface, centres: Sequence[int], params: Mapping[str, Any], force: bool
+) -> None:
+    """The checks ``icr-opt regions`` makes before the work (:mod:`icr_opt._safety`): a patch
+    radius larger than the object, or a hull estimated beyond this worker's available memory,
+    fails the job before it takes the memory; ``force`` lets it run."""
+    from ._safety import check_hull_memory, check_radius
+    from .contact import ContactModel
+
+    r = float(params.get("patch_radius", 0.0) or 0.0)
+    check_radius(surf, r, "patch_radius", force=force, style="job")
+    model = ContactModel(
+        params.get("mu", 1.0), params.get("cone_edges", 8), surf.conventions.center_wrench,
+        params.get("soft_mu"),
+    )  # fmt: skip
+    check_hull_memory(
+        surf, centres, patch_radius=r, n_wrenches=model.n_wrenches,
+        max_facets=params.get("max_facets"), force=force, style="job",
+    )  # fmt: skip
+
+
 def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     import warnings
 
@@ -420,6 +446,7 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     params = dict(job.params)
     verify = params.pop("verify", 0) or 0
     seed = params.pop("seed", 0)
+    force = bool(params.pop("force", False))
     params.setdefault("parallel", False)
     from . import _threads
 
@@ -434,6 +461,7 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
             else:
                 centres = check_centers(job.centers)
             surf.check_indices(centres)
+            _preflight(surf, centres, params, force)
             res = compute_regions(surf, centres, object_name=job.name or job.surface, **params)
             doc = res.to_json()
             if search is not None:
@@ -445,6 +473,7 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     doc["parameters"]["scale"] = float(job.scale)
     doc["parameters"]["fix_normals"] = bool(job.options.get("fix_normals", False))
     doc["parameters"]["max_facets"] = params.get("max_facets")
+    doc["parameters"]["force"] = force
     doc["mesh"] = dict(getattr(surf, "diagnostics", {}))
     doc["warnings"] = list(dict.fromkeys(" ".join(str(w.message).split()) for w in caught))
     return res.regions, doc

@@ -27,7 +27,9 @@ without any of them gets its demonstrated grasp; then ``name``, ``conventions``,
 ``tws_radius`` (or a task: ``task``, a task file relative to the JOBS file's folder, or
 ``task_gravity``, ``[mass]`` or ``[mass, dx, dy, dz]``, with ``grip_force`` and an optional
 ``task_disturbance``, ``[force, torque]``), ``inclusion``, ``solver``, ``solver_opts``, ``soft_mu``, ``fallback_solver``,
-``certify``, ``max_facets``, ``verify`` and ``seed``. Each is checked before any work: a bad
+``certify``, ``max_facets``, ``force`` (run a job that ``regions`` would refuse: a patch
+radius larger than the object, or a hull estimated beyond the worker's memory), ``verify``
+and ``seed``. Each is checked before any work: a bad
 one is exit code 2, naming the line (or the grid job) and the field. A job's centres are
 checked by the job itself (a fractional, boolean or out-of-range centre fails that job).
 
@@ -274,6 +276,7 @@ FIELDS: dict[str, Any] = {
     "soft_mu": lambda v: _number(v, 0.0),
     "certify": _bool,
     "max_facets": lambda v: _int(v, 1),
+    "force": _bool,
     "verify": lambda v: _int(v, 0),
     "seed": lambda v: _int(v),
 }
@@ -288,8 +291,8 @@ def normalise(fields: Any, folder: str) -> dict[str, Any]:
         raise _FieldError(unknown[0], f"unknown field; a job's fields are {', '.join(FIELDS)}")
     spec: dict[str, Any] = {}
     for k, v in fields.items():
-        if v is None:
-            continue  # null: the default
+        if v is None or (k == "force" and v is False):
+            continue  # null (and a force that is false): the default, and the same job id
         try:
             spec[k] = FIELDS[k](v)
         except _FieldError as exc:

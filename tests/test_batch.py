@@ -307,3 +307,32 @@ def test_a_worker_searches_a_prototype_once_for_the_jobs_that_share_it(monkeypat
     c = run_job(2, Job.of({**spec, "fingers": 4}))
     assert len(calls) == 2 and a.document["centers"] == b.document["centers"]
     assert len(c.document["centers"]) == 4
+
+
+def test_a_job_gets_the_checks_of_regions_before_its_work(monkeypatch) -> None:
+    """A patch radius larger than the object, or a hull estimated beyond the worker's memory,
+    fails the job before qhull takes the memory, in the job's own words (``force``,
+    ``max_facets``); ``force`` or a ``max_facets`` of the job's own lets it run."""
+    from icr_opt import _safety, batch
+    from icr_opt.batch import Job, run_job
+    from icr_opt.datasets import load_surface
+    from icr_opt.exceptions import HullTooLarge
+    from icr_opt.objects import prototype_grasp
+
+    centres = [int(c) for c in prototype_grasp("cup")]
+    cup = {"surface": "builtin:cup", "centers": centres, "alpha": 0.5, "patch_radius": 3.0}
+    huge = run_job(0, Job.of({**cup, "patch_radius": 1e4}), errors="return")
+    assert huge.error.startswith("InputError: patch_radius 10000 is larger than the object")
+    assert huge.error.endswith("or force to go on anyway") and "--" not in huge.error
+    surf = load_surface("builtin:cup")
+    batch._preflight(surf, centres, {"patch_radius": 1e4}, force=True)
+
+    monkeypatch.setattr(_safety, "available_memory", lambda: 1000)  # a worker out of memory
+    short = run_job(1, Job.of(cup), errors="return")
+    assert short.error.startswith("HullTooLarge: the grasp wrench space")
+    assert "max_facets N / force to go on" in short.error
+    with pytest.raises(HullTooLarge):
+        run_job(1, Job.of(cup))
+    for extra in ({"force": True}, {"max_facets": 10**7}):
+        ok = run_job(2, Job.of({**cup, **extra}))
+        assert ok.error is None and ok.document["parameters"]["force"] == ("force" in extra)

@@ -63,6 +63,10 @@ def test_job_id_is_stable_and_fills_defaults(tmp_path: Path) -> None:
     assert job_id(same) == job_id(spec) == "2aebecd32951da91"  # a change here orphans old results
     other = normalise({"surface": "builtin:cup", "centers": [1, 2, 4]}, str(tmp_path))
     assert job_id(other) != job_id(spec)
+    unforced = normalise({"surface": "builtin:cup", "centers": [1, 2, 3], "force": False}, ".")
+    assert job_id(unforced) == job_id(spec)  # force: false is the default, not a new job
+    forced = normalise({"surface": "builtin:cup", "centers": [1, 2, 3], "force": True}, ".")
+    assert job_id(forced) != job_id(spec)
 
 
 def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
@@ -98,6 +102,7 @@ def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
          "JOBS line 2, field mu: must be > 0, not -1"),
         (['{"surface": "builtin:cup", "cone_edges": 2.5}'], "line 1, field cone_edges: must be an integer"),
         (['{"surface": "builtin:cup", "inclusion": "exactly"}'], "field inclusion: must be one of"),
+        (['{"surface": "builtin:cup", "force": "yes"}'], "field force: must be true or false"),
         (['{"surface": "builtin:cup", "alpha": 0.5, "tws_radius": 1}'], "field alpha: give alpha"),
         (['{"surface": "builtin:mug"}'], "line 1, field surface: unknown built-in object"),
         (['{"surface": "nowhere.obj", "centers": [1, 2, 3]}'], "field surface: no such mesh file"),
