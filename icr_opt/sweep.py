@@ -701,7 +701,7 @@ def add_batch_parser(sub: Any) -> None:
 
 @contextmanager
 def _runner(a: argparse.Namespace, n_jobs: int) -> Iterator[Any]:
-    from .executors import DaskRunner, connect, local_cluster, runner_for
+    from .executors import DaskRunner, SerialRunner, connect, local_cluster, runner_for
 
     if a.dask_local is not None:
         with local_cluster(a.dask_local, a.retries) as client:
@@ -710,7 +710,12 @@ def _runner(a: argparse.Namespace, n_jobs: int) -> Iterator[Any]:
         with connect(a.scheduler) as client:
             yield DaskRunner(client)
     else:
-        yield runner_for(None, a.processes, n_jobs, a.retries)
+        runner = runner_for(None, a.processes, n_jobs, a.retries)
+        if isinstance(runner, SerialRunner):  # the jobs run here: this process is a worker
+            from ._malloc import keep_freed_memory
+
+            keep_freed_memory()
+        yield runner
 
 
 class _Bar:
