@@ -109,20 +109,33 @@ def _context() -> Any:
     return mp.get_context("spawn")
 
 
+def _ended(pid: int) -> bool:
+    """Whether process ``pid`` has ended: it is gone, or it is a zombie (dead, its exit status
+    not yet collected by its own parent, which ``os.kill(pid, 0)`` does not tell apart from a
+    live process; read from ``/proc`` where there is one)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # pragma: no cover - pid reused by another user's process
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            stat = fh.read()
+    except OSError:  # no /proc: kill's word
+        return False
+    state = stat[stat.rfind(b")") + 1 :].split()[:1]
+    return state in ([b"Z"], [b"X"])
+
+
 def _watch(parent: int, ppid: int) -> None:
-    """End this worker once the process that owns the pool is gone (SIGKILL gives it no time
-    to stop its workers, and a pool worker waiting for work would wait forever)."""
+    """End this worker once the process that owns the pool has ended (SIGKILL gives it no
+    time to stop its workers, and a pool worker waiting for work would wait forever)."""
     import time
 
     while True:
         time.sleep(1.0)
-        try:
-            os.kill(parent, 0)
-        except ProcessLookupError:
-            os._exit(1)
-        except PermissionError:  # pragma: no cover - pid reused by another user's process
-            os._exit(1)
-        if os.getppid() != ppid:  # our own parent (the forkserver) has gone
+        if _ended(parent) or os.getppid() != ppid:  # or our own parent, the forkserver, left
             os._exit(1)
 
 

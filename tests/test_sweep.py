@@ -341,15 +341,17 @@ def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path
             break
         time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    done = _results(out / "results")
-    assert 0 < len(done) < 16, "the kill came too late to test anything"
-    assert all(json.loads(p.read_text())["regions"] for p in done)
-    assert len(family) >= 3  # the forkserver and two workers
-    deadline = time.monotonic() + 30
-    while any(_alive(p) for p in family) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not [p for p in family if _alive(p)]
+    try:  # the batch stays a zombie (not waited for) while its workers must see it has ended
+        done = _results(out / "results")
+        assert 0 < len(done) < 16, "the kill came too late to test anything"
+        assert all(json.loads(p.read_text())["regions"] for p in done)
+        assert len(family) >= 3  # the forkserver and two workers
+        deadline = time.monotonic() + 30
+        while any(_alive(p) for p in family) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not [p for p in family if _alive(p)]
+    finally:
+        proc.wait()
 
 
 def test_batch_help_has_an_example(capsys) -> None:
