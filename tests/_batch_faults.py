@@ -41,6 +41,20 @@ def worker_settings() -> tuple[object, object]:
     )
 
 
+def forked_warm() -> tuple[str, bool]:
+    """How this process started (the parent's command line, ``forkserver`` when it forked from
+    one) and whether the pipeline's compiled kernels were already imported."""
+    import sys
+
+    try:
+        with open(f"/proc/{os.getppid()}/cmdline", "rb") as fh:
+            parent = fh.read().decode(errors="replace")
+    except OSError:
+        parent = ""
+    return ("forkserver" if "multiprocessing.forkserver" in parent else "other",
+            "icr_opt._kernels" in sys.modules)  # fmt: skip
+
+
 def kept_after_free(size: int = 16 << 20) -> int:
     """Bytes glibc's malloc keeps at the top of its heap once a block of ``size`` bytes, written
     and freed, is gone (``mallinfo2().keepcost``): at least ``size`` where it keeps freed

@@ -183,9 +183,12 @@ def test_a_result_lost_with_its_worker_is_computed_again(client, tmp_path: Path)
 
 
 def test_local_cluster_runs_jobs_with_quiet_workers(monkeypatch) -> None:
-    """``--dask-local``'s cluster: the regions as serial, workers without Dask's profiler and
-    with malloc keeping freed memory (:mod:`icr_opt._malloc`)."""
-    from _batch_faults import kept_after_free, worker_settings
+    """``--dask-local``'s cluster: the regions as serial, workers without Dask's profiler,
+    with malloc keeping freed memory (:mod:`icr_opt._malloc`), forked from the warm forkserver
+    where there is one."""
+    import multiprocessing
+
+    from _batch_faults import forked_warm, kept_after_free, worker_settings
 
     from icr_opt.executors import local_cluster
 
@@ -197,6 +200,8 @@ def test_local_cluster_runs_jobs_with_quiet_workers(monkeypatch) -> None:
         assert list(c.run(worker_settings).values()) == [(False, None)]
         (kept,) = c.run(kept_after_free, 16 << 20).values()
         assert kept == -1 or kept >= 16 << 20
+        if "forkserver" in multiprocessing.get_all_start_methods() and os.path.isdir("/proc"):
+            assert list(c.run(forked_warm).values()) == [("forkserver", True)]
     assert res.document["regions"] == _serial(job)
 
 
