@@ -2,7 +2,8 @@
 
 JOBS is either
 
-- a JSON Lines file, one job a line (blank lines and lines starting with ``#`` are skipped)::
+- a JSON Lines file, one job a line (blank lines, lines starting with ``#`` and a leading byte
+  order mark are skipped)::
 
       {"surface": "builtin:cup", "patch_radius": 6, "alpha": 0.56}
       {"surface": "meshes/mug.obj", "centers": [11, 113, 531, 610], "scale": 1000}
@@ -231,6 +232,17 @@ def _disturbance(v: Any) -> list[float]:
     return ft
 
 
+def _unicode(v: Any) -> None:
+    """JSON's ``"\\ud800"`` reads as a lone surrogate, which no UTF-8 file (the summary, a
+    result) can hold: refused in any field, nested ones included."""
+    try:
+        json.dumps(v, ensure_ascii=False).encode("utf-8")
+    except UnicodeEncodeError:
+        raise _FieldError(
+            None, "holds text that is not valid Unicode (a lone surrogate such as \\ud800)"
+        ) from None
+
+
 def _object(v: Any) -> dict[str, Any]:
     if not isinstance(v, dict):
         raise _FieldError(None, f"must be an object, not {json.dumps(v)}")
@@ -291,6 +303,7 @@ def normalise(fields: Any, folder: str) -> dict[str, Any]:
         if v is None:
             continue  # null: the default
         try:
+            _unicode(v)
             spec[k] = FIELDS[k](v)
         except _FieldError as exc:
             raise _FieldError(k, exc.message) from None
@@ -422,7 +435,7 @@ def read_jobs(path: str) -> list[Entry]:
         and the field), no job at all, or the same job twice.
     """
     try:
-        with open(path, encoding="utf-8") as fh:
+        with open(path, encoding="utf-8-sig") as fh:  # -sig: a byte order mark is skipped
             text = fh.read()
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read JOBS {path}: {exc}") from None
@@ -430,7 +443,7 @@ def read_jobs(path: str) -> list[Entry]:
     raw: list[tuple[str, Any]] = []
     try:
         whole = json.loads(text)
-    except ValueError:
+    except (ValueError, RecursionError):  # JSON Lines, or a bad line found below
         whole = None
     if isinstance(whole, dict) and "objects" in whole:
         raw = list(_grid(whole))
@@ -442,6 +455,8 @@ def read_jobs(path: str) -> list[Entry]:
                 raw.append((f"line {n}", json.loads(line)))
             except ValueError as exc:
                 raise InputError(f"JOBS line {n}: not valid JSON ({exc})") from None
+            except RecursionError:
+                raise InputError(f"JOBS line {n}: not valid JSON (nested too deeply)") from None
     if not raw:
         raise InputError(f"JOBS {path} holds no job")
     entries: list[Entry] = []

@@ -65,6 +65,19 @@ def test_job_id_is_stable_and_fills_defaults(tmp_path: Path) -> None:
     assert job_id(other) != job_id(spec)
 
 
+def test_a_byte_order_mark_is_skipped(tmp_path: Path) -> None:
+    """A JOBS file saved with a UTF-8 BOM (Windows editors) reads as without it."""
+    lines = tmp_path / "jobs.jsonl"
+    lines.write_bytes(
+        b'\xef\xbb\xbf{"surface": "builtin:cup"}\r\n{"surface": "builtin:cup", "mu": 0.5}\r\n'
+    )
+    assert [e.spec["mu"] for e in read_jobs(str(lines))] == [1.0, 0.5]
+    grid = tmp_path / "grid.json"
+    text = json.dumps({"objects": ["builtin:cup"], "grid": {"mu": [0.5, 0.7]}}, indent=2)
+    grid.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert [e.spec["mu"] for e in read_jobs(str(grid))] == [0.5, 0.7]
+
+
 def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
     grid = {
         "objects": ["builtin:cup", {"surface": "RedCup_5k.obj", "centers": [1, 2, 3, 4]}],
@@ -139,6 +152,14 @@ def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
         ([json.dumps({"objects": ["builtin:cup"], "grid": {"mu": 1}})], "field grid.mu: must be"),
         ([json.dumps({"objects": ["builtin:cup"], "grid": {"mu": [1, -1]}})],
          "JOBS grid job 2 (objects[0], mu=-1), field mu"),
+        (['{"surface": "builtin:cup", "solver_opts": ' + "[" * 100000 + "]" * 100000 + "}"],
+         "JOBS line 1: not valid JSON (nested too deeply)"),
+        (['{"objects": ["builtin:cup"], "x": ' + "[" * 100000 + "]" * 100000 + "}"],
+         "JOBS line 1: not valid JSON (nested too deeply)"),
+        (['{"surface": "builtin:cup", "name": "a\\ud800b"}'],
+         "JOBS line 1, field name: holds text that is not valid Unicode"),
+        (['{"surface": "builtin:cup", "solver_opts": {"x": ["\\udc80"]}}'],
+         "JOBS line 1, field solver_opts: holds text that is not valid Unicode"),
     ],
 )  # fmt: skip
 def test_bad_jobs_exit_2_naming_line_and_field(
