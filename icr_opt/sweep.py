@@ -783,8 +783,20 @@ def _check_options(a: argparse.Namespace) -> None:
         _need_distributed()
     if a.scheduler is not None and "://" not in a.scheduler:
         raise InputError(f"--scheduler takes an address like tcp://HOST:PORT, not {a.scheduler!r}")
-    if os.path.exists(a.out) and not os.path.isdir(a.out):
-        raise InputError(f"--out {a.out} exists and is not a folder")
+    _check_out(a.out)
+
+
+def _check_out(out: str) -> None:
+    """``--out`` and what a run writes in it (the lock, both logs, the results folder) can be
+    written: an :class:`~icr_opt.exceptions.OutputError` before any work, never a half-made
+    folder."""
+    from ._outputs import check_output, check_output_folder
+
+    check_output_folder(out, "--out")
+    check_output_folder(os.path.join(out, "results"), "--out")
+    if os.path.isdir(out):  # a new folder holds none of them yet
+        for name in (".lock", "summary.csv", "errors.jsonl"):
+            check_output(os.path.join(out, name), "--out")
 
 
 def cmd_batch(a: argparse.Namespace) -> int:

@@ -196,6 +196,54 @@ def test_bad_options_exit_2(capsys, tmp_path: Path, args: list[str], needle: str
     assert rc == 2 and "is not a folder" in err
 
 
+@pytest.mark.parametrize(
+    ("layout", "needle"),
+    [
+        ({}, "the folder name is empty"),
+        ({"results": "file"}, "is not a folder"),
+        ({"summary.csv": "dir"}, "summary.csv: it is a directory"),
+        ({"errors.jsonl": "dir"}, "errors.jsonl: it is a directory"),
+        ({".lock": "dir"}, ".lock: it is a directory"),
+        ({".": "read-only"}, "is read-only"),
+        ({"results": "read-only"}, "is read-only"),
+    ],
+)
+def test_an_out_folder_that_cannot_be_written_is_exit_2_before_any_work(
+    capsys, monkeypatch, tmp_path: Path, layout: dict, needle: str
+) -> None:
+    monkeypatch.chdir(tmp_path)  # --out "" was this folder
+    jobs = _write(tmp_path / "jobs.jsonl", [{"surface": "builtin:cup"}])
+    out = tmp_path / "out"
+    out.mkdir()
+    for name, kind in layout.items():
+        if kind == "file":
+            (out / name).write_text("x")
+        elif kind == "dir":
+            (out / name).mkdir()
+        else:
+            (out / name).mkdir(exist_ok=True)
+    before = sorted(p.name for p in out.iterdir())
+    for name, kind in layout.items():
+        if kind == "read-only":
+            (out / name).chmod(0o555)
+    try:
+        rc, err = _batch(capsys, str(jobs), "--out", str(out) if layout else "", "--quiet")
+    finally:
+        for name in layout:
+            (out / name).chmod(0o755)
+    assert rc == 2 and err.count("\n") == 1 and err.startswith("icr-opt: error: --out"), err
+    assert needle in err
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert not (tmp_path / "summary.csv").exists() and not (tmp_path / "results").exists()
+
+
+def test_an_out_folder_inside_new_folders_is_made(capsys, tmp_path: Path) -> None:
+    jobs = _write(tmp_path / "jobs.jsonl", [{"surface": "builtin:cup"}])
+    out = tmp_path / "a" / "b" / "out"
+    assert _batch(capsys, str(jobs), "--out", str(out), "--quiet", "--processes", "1")[0] == 0
+    assert len(_results(out / "results")) == 1
+
+
 def _rows(out: Path) -> list[dict]:
     with open(out / "summary.csv", newline="") as fh:
         return list(csv.DictReader(fh))
