@@ -42,8 +42,8 @@ DIR gets
 - ``summary.csv``: a row a job, in JOBS order: key parameters, region sizes, times, status
   (``ok``, ``failed`` or ``pending``).
 
-Running the same command again skips every job with a result and, unless ``--retry-failed``,
-every recorded failure. While it runs, ``summary.csv`` and ``errors.jsonl`` grow a line per
+Running the same command again skips every job with a result (a result file that is empty or
+does not read as JSON is run again) and, unless ``--retry-failed``, every recorded failure. While it runs, ``summary.csv`` and ``errors.jsonl`` grow a line per
 finished job (one ``write`` each); at the start and the end of a run both are rewritten
 atomically in JOBS order, one entry a job. A run killed at any point (SIGKILL included) loses
 only the jobs in flight: a result file is complete or absent, and the next run removes the
@@ -629,17 +629,18 @@ class Folder:
                         os.unlink(os.path.join(folder, name))
                     except OSError:
                         pass
-        names = os.listdir(self.results)
-        done = {n[:-5] for n in names if n.endswith(".json") and not n.startswith(".")}
+        with os.scandir(self.results) as it:  # an empty file is a crash's, never a result
+            done = {d.name[:-5] for d in it if d.name.endswith(".json")
+                    and not d.name.startswith(".") and d.stat().st_size > 0}  # fmt: skip
         old_rows = _read_summary(self.summary)
         old_errors = {d["id"]: d for d in _read_jsonl(self.errors)}
         self.rows: dict[str, dict[str, Any]] = {}
         self.failures: dict[str, dict[str, Any]] = {}
         for e in entries:
-            if e.id in done:
-                row = old_rows.get(e.id)
-                if row is None or row.get("status") != "ok":
-                    row = self._row_from_result(e)
+            row = old_rows.get(e.id) if e.id in done else None
+            if e.id in done and (row is None or row.get("status") != "ok"):
+                row = self._row_from_result(e)  # None: it does not read, the job runs again
+            if row is not None:
                 self.rows[e.id] = {**row, "source": e.source}  # JOBS may have been reordered
             elif e.id in old_errors:
                 self.failures[e.id] = {**old_errors[e.id], "source": e.source}
@@ -647,12 +648,13 @@ class Folder:
             else:
                 self.rows[e.id] = _base_row(e, "pending")
 
-    def _row_from_result(self, e: Entry) -> dict[str, Any]:
+    def _row_from_result(self, e: Entry) -> dict[str, Any] | None:
         try:
             with open(os.path.join(self.results, f"{e.id}.json"), encoding="utf-8") as fh:
-                return _ok_row(e, json.load(fh))
+                doc = json.load(fh)
         except (OSError, ValueError):
-            return _ok_row(e, {})
+            return None
+        return _ok_row(e, doc) if isinstance(doc, dict) else None
 
     def status(self, e: Entry) -> str:
         return str(self.rows[e.id]["status"])

@@ -317,6 +317,29 @@ def test_a_killed_run_is_repaired(capsys, tmp_path: Path) -> None:
     assert rows[0]["region_sizes"]  # rebuilt from the result file
 
 
+@requires_reference
+def test_a_result_that_does_not_read_back_is_run_again(capsys, tmp_path: Path) -> None:
+    """An empty result file (what a crash can leave of a rename whose data never reached the
+    disk) or one that is not JSON is not a done job, whatever summary.csv says."""
+    jobs = _write(tmp_path / "jobs.jsonl", [_job(alpha=0.5), _job(alpha=0.4), _job(alpha=0.3)])
+    out = tmp_path / "out"
+    assert _batch(capsys, str(jobs), "--out", str(out), "--processes", "1")[0] == 0
+    a, b, c = read_jobs(str(jobs))
+    want = json.loads((out / "results" / f"{a.id}.json").read_text())["regions"]
+    (out / "results" / f"{a.id}.json").write_text("")  # its row still says ok
+    (out / "results" / f"{b.id}.json").write_text('{"regions": [[1, 2')
+    rows = [r for r in _rows(out) if r["id"] != b.id]
+    with open(out / "summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=_rows_header())
+        w.writeheader()
+        w.writerows(rows)
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1")
+    assert rc == 0 and "1 already done, 0 failed before, 2 to run" in err, err
+    assert json.loads((out / "results" / f"{a.id}.json").read_text())["regions"] == want
+    assert json.loads((out / "results" / f"{b.id}.json").read_text())["job"]["id"] == b.id
+    assert [r["status"] for r in _rows(out)] == ["ok"] * 3
+
+
 def _rows_header() -> list[str]:
     from icr_opt.sweep import SUMMARY_COLUMNS
 
