@@ -50,7 +50,8 @@ only the jobs in flight: a result file is complete or absent, and the next run r
 temporary file a kill may leave. One run at a time holds DIR (a lock on ``DIR/.lock``).
 
 Exit codes: 0 every job succeeded, 1 some failed (their count on stderr), 2 bad JOBS or options,
-130 interrupted.
+130 interrupted (Ctrl-C), 143 or 129 on SIGTERM or SIGHUP; on each of the last three the workers
+are stopped and both logs rewritten first.
 """
 
 from __future__ import annotations
@@ -801,8 +802,54 @@ def _check_out(out: str) -> None:
             check_output(os.path.join(out, name), "--out")
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP during a batch, unwound as Ctrl-C is."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextmanager
+def _unwind_on_terminate() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise :class:`_Terminated` in the main thread, instead of the CLI's
+    immediate exit (:func:`icr_opt._outputs.signal_cleanup`), so that the pool's workers are
+    stopped, the logs rewritten and multiprocessing's temporary folder removed, as on Ctrl-C.
+    A signal that comes while a result is renamed into place waits for the rename."""
+    import signal
+    import threading
+
+    from . import _outputs
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int) -> None:
+        raise _Terminated(signum)
+
+    def handler(signum: int, frame: Any) -> None:
+        if getattr(_outputs._STATE, "renaming", False):  # _outputs._one_step calls stop after
+            _outputs._DEFERRED.append(signum)
+            return
+        stop(signum)
+
+    old: dict[int, Any] = {}
+    for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)):
+        if s is not None:
+            old[s] = signal.signal(s, handler)
+    terminate = getattr(_outputs._STATE, "terminate", None)
+    _outputs._STATE.terminate = stop
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        _outputs._STATE.terminate = terminate
+
+
 def cmd_batch(a: argparse.Namespace) -> int:
-    """Run the batch; the exit code (0 all done, 1 some failed)."""
+    """Run the batch; the exit code (0 all done, 1 some failed, 128 + N on signal N)."""
     _check_options(a)
     entries = read_jobs(a.jobs)
     out = os.path.abspath(a.out)
@@ -810,6 +857,15 @@ def cmd_batch(a: argparse.Namespace) -> int:
         os.makedirs(out, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {a.out}: {exc.strerror}") from None
+    try:
+        with _unwind_on_terminate():
+            return _sweep(a, entries, out)
+    except _Terminated as exc:
+        print(f"icr-opt: terminated by signal {exc.signum}", file=sys.stderr, flush=True)
+        return 128 + exc.signum
+
+
+def _sweep(a: argparse.Namespace, entries: list[Entry], out: str) -> int:
     with _locked(out):
         state = Folder(out, entries)
         skip = {"ok"} if a.retry_failed else {"ok", "failed"}

@@ -444,6 +444,48 @@ def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path
     assert not [p for p in family if _alive(p)]
 
 
+@requires_reference
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the workers")
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])
+def test_sigterm_of_a_pool_batch_ends_it_as_ctrl_c_does(tmp_path: Path, signame: str) -> None:
+    """SIGTERM (or SIGHUP) stops the workers, rewrites the logs (a row a job) and removes the
+    pool's temporary folder, then exits 128 + the signal; the next run does only the rest."""
+    import signal
+    import time
+
+    jobs = _write(tmp_path / "jobs.jsonl",
+                  [_job(alpha=round(0.3 + 0.02 * k, 2), patch_radius=0.002) for k in range(16)])  # fmt: skip
+    out, tmp = tmp_path / "out", tmp_path / "tmp"
+    tmp.mkdir()
+    argv = [sys.executable, "-m", "icr_opt.cli", "batch", str(jobs), "--out", str(out),
+            "--processes", "2", "--quiet"]  # fmt: skip
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, env=env)  # fmt: skip
+    family: set[int] = set()
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        for c in _children(proc.pid):
+            family |= {c, *_children(c)}
+        if (out / "results").is_dir() and _results(out / "results"):
+            break
+        time.sleep(0.01)
+    sig = getattr(signal, signame)
+    proc.send_signal(sig)
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode == 128 + sig, err
+    assert err == f"icr-opt: terminated by signal {int(sig)}\n"
+    done = _results(out / "results")
+    assert 0 < len(done) < 16, "the signal came too late to test anything"
+    rows = _rows(out)
+    assert len(rows) == 16 and sum(r["status"] == "ok" for r in rows) == len(done)
+    assert len(family) >= 3 and not [p for p in family if _alive(p)]
+    assert os.listdir(tmp) == []  # multiprocessing's pymp-* folder
+    out2 = subprocess.run(argv[:-1], cwd=ROOT, capture_output=True, text=True, env=env)
+    assert out2.returncode == 0, out2.stderr
+    assert f"{len(done)} already done, 0 failed before, {16 - len(done)} to run" in out2.stderr
+
+
 def test_batch_help_has_an_example(capsys) -> None:
     with pytest.raises(SystemExit) as exc:
         main(["batch", "--help"])
