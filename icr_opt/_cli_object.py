@@ -378,6 +378,9 @@ def cmd_prototype(a: argparse.Namespace) -> Any:
         _nonneg("--soft-mu", a.soft_mu)
     if a.samples < 1 or a.starts < 1:
         raise InputError("--samples and --starts must be >= 1")
+    from ._limits import check_seed
+
+    check_seed(a.seed, "--seed")
     if a.fingers is not None and a.fingers < 2:
         raise InputError(f"--fingers must be >= 2, got {a.fingers}")
     if a.window is not None and a.near is None:

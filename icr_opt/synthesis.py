@@ -456,7 +456,8 @@ def prototype(
         snapped to its nearest valid vertex and refined within ``window`` along the surface.
         Without it the whole surface is searched.
     seed : int
-        Seed of every random choice; the same seed gives the same grasp.
+        Seed of every random choice (a non-negative integer); the same seed gives the same
+        grasp.
     mu, cone_edges, soft_mu, center_wrench
         The contact model ``d_I`` is measured with (``center_wrench``: the surface's
         conventions when None).
@@ -488,7 +489,7 @@ def prototype(
     from .hull import compute_wrench_space
 
     t0 = time.perf_counter()
-    seed = integer("the seed", seed)
+    seed = integer("the seed", seed, minimum=0)
     targets = None
     if near is not None:
         targets = np.atleast_2d(np.asarray(near, dtype=float))

@@ -115,6 +115,17 @@ def test_prototype_choice_errors(capsys, args: list[str], match: str) -> None:
     assert match in line
 
 
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--seed", "-1"], "--seed must be a non-negative integer, not -1"),
+        (["--samples", "0"], "--samples and --starts must be >= 1"),
+    ],
+)
+def test_prototype_command_bad_numbers(capsys, args: list[str], match: str) -> None:
+    assert match in in_process(capsys, "prototype", "builtin:cup", "--quiet", *args)
+
+
 def test_prototype_command_global_and_near(tmp_path: Path) -> None:
     proc = icr("prototype", SPHERE, *ICRCPP, "--fingers", "3", "--samples", "60", "--starts", "1",
                "--json", tmp_path / "p.json")  # fmt: skip

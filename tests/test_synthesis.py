@@ -137,6 +137,8 @@ def test_prototype_bad_input(ball) -> None:
         icr_opt.prototype(ball, near=[[0, 0, 30], [0, 0, 30.1]])
     with pytest.raises(InputError):
         icr_opt.prototype(ball, near=[[0, 0, np.nan]])
+    with pytest.raises(InputError, match="the seed must be >= 0, not -1"):
+        icr_opt.prototype(ball, fingers=3, seed=-1)  # numpy's ValueError, an internal error
 
 
 def test_builtin_synthesis_shares_the_ascent() -> None:
