@@ -613,6 +613,26 @@ def _failed_row(e: Entry, err: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Ctrl-C, SIGTERM and SIGHUP wait until the block is done (in the main thread, on POSIX):
+    a job's result file and its row are recorded together or not at all."""
+    import signal
+    import threading
+
+    if not hasattr(signal, "pthread_sigmask") or (
+        threading.current_thread() is not threading.main_thread()
+    ):
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a held signal is handled here
+
+
 class Folder:
     """The state of ``--out DIR``: what is done, what failed, and the two logs."""
 
@@ -681,6 +701,10 @@ class Folder:
 
     def record(self, e: Entry, res: Any) -> None:
         """Write a finished job: its result file (atomically) or its error, then its row."""
+        with _signals_held():
+            self._record(e, res)
+
+    def _record(self, e: Entry, res: Any) -> None:
         from .io import write_json
 
         job = {

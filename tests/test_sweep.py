@@ -479,7 +479,11 @@ def test_sigterm_of_a_pool_batch_ends_it_as_ctrl_c_does(tmp_path: Path, signame:
     assert 0 < len(done) < 16, "the signal came too late to test anything"
     rows = _rows(out)
     assert len(rows) == 16 and sum(r["status"] == "ok" for r in rows) == len(done)
-    assert len(family) >= 3 and not [p for p in family if _alive(p)]
+    assert len(family) >= 3  # the forkserver and two workers
+    deadline = time.monotonic() + 30  # the forkserver and resource tracker end on their own
+    while any(_alive(p) for p in family) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [p for p in family if _alive(p)]
     assert os.listdir(tmp) == []  # multiprocessing's pymp-* folder
     out2 = subprocess.run(argv[:-1], cwd=ROOT, capture_output=True, text=True, env=env)
     assert out2.returncode == 0, out2.stderr
