@@ -82,6 +82,9 @@ JOB_PARAMETERS = frozenset(
 TASK_KEYS = frozenset({"task_gravity", "task_disturbance", "grip_force"})
 #: Job keys that act after the regions: sample and certify ``verify`` family members.
 FAMILY_PARAMETERS = frozenset({"verify", "seed"})
+#: ``force``: skip the refusals ``icr-opt regions --force`` skips (a ``patch_radius`` or
+#: ``window`` larger than the object, :func:`icr_opt._safety.check_radius`).
+CHECK_PARAMETERS = frozenset({"force"})
 #: Convention choices that override the profile's (as ``icr-opt regions --origin`` etc.).
 SURFACE_OPTIONS = frozenset(
     {"origin", "normals", "patch_metric", "center_wrench", "shared_zones", "fix_normals"}
@@ -190,9 +193,10 @@ class Job:
         if {"alpha", "tws_radius", "task", *TASK_KEYS} & set(fields):  # the job's own TWS wins
             common = {k: v for k, v in common.items() if k not in ("alpha", "tws_radius")}
         params = {**common, **fields}
-        unknown = sorted(set(params) - JOB_PARAMETERS - FAMILY_PARAMETERS - TASK_KEYS)
+        known = JOB_PARAMETERS | FAMILY_PARAMETERS | TASK_KEYS | CHECK_PARAMETERS
+        unknown = sorted(set(params) - known)
         if unknown:
-            allowed = sorted(JOB_PARAMETERS | FAMILY_PARAMETERS | TASK_KEYS | SURFACE_KEYS)
+            allowed = sorted(known | SURFACE_KEYS)
             raise InputError(f"unknown job parameter(s) {unknown}; use {allowed}")
         return cls(os.fspath(surface), centers, params, conventions, scale, name, options, choose)
 
@@ -374,6 +378,11 @@ def _chosen_centres(surf: Surface, job: Job) -> tuple[list[int], dict[str, Any]]
         raise InputError(f"prototype must be 'auto', not {c['prototype']!r}")
     key = (job.surface_key, _hashable(sorted((k, _hashable(v)) for k, v in c.items())),
            _hashable(sorted(kw.items())))  # fmt: skip
+    window = c.get("window")
+    if ways == ["near"] and isinstance(window, numbers.Real):  # regions' refusal, before the search
+        from ._safety import check_radius
+
+        check_radius(surf, float(window), "window", force=bool(job.params.get("force")))
     g = _SEARCHES.get(key)
     if g is None:
         if ways == ["near"]:
@@ -420,13 +429,18 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     params = dict(job.params)
     verify = params.pop("verify", 0) or 0
     seed = params.pop("seed", 0)
+    force = bool(params.pop("force", False))
     params.setdefault("parallel", False)
     from . import _threads
+    from ._safety import check_radius
 
     with _threads.unpinned():  # one worker of many: no CPU of its own to bind to
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             surf = _surface(job)
+            r = params.get("patch_radius", 0.0)
+            if isinstance(r, numbers.Real) and float(r) > 0:  # before any search, as regions does
+                check_radius(surf, float(r), "patch_radius", force=force)
             task = _task_of(surf, params)
             search = None
             if job.choose:

@@ -28,7 +28,8 @@ without any of them gets its demonstrated grasp; then ``name``, ``conventions``,
 ``tws_radius`` (or a task: ``task``, a task file relative to the JOBS file's folder, or
 ``task_gravity``, ``[mass]`` or ``[mass, dx, dy, dz]``, with ``grip_force`` and an optional
 ``task_disturbance``, ``[force, torque]``), ``inclusion``, ``solver``, ``solver_opts``, ``soft_mu``, ``fallback_solver``,
-``certify``, ``max_facets``, ``verify`` and ``seed``. Each is checked before any work: a bad
+``certify``, ``max_facets``, ``verify``, ``seed`` and ``force`` (``--force``: a
+``patch_radius`` or ``window`` larger than the object is that job's error without it). Each is checked before any work: a bad
 one is exit code 2, naming the line (or the grid job) and the field. A job's centres are
 checked by the job itself (a fractional, boolean or out-of-range centre fails that job).
 
@@ -293,6 +294,7 @@ FIELDS: dict[str, Any] = {
     "soft_mu": lambda v: _number(v, 0.0),
     "certify": _bool,
     "max_facets": lambda v: _int(v, 1),
+    "force": _bool,
     "verify": lambda v: _int(v, 0, MAX_FAMILY_SAMPLES),
     "seed": lambda v: _int(v, 0),
 }

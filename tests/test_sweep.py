@@ -340,6 +340,27 @@ def test_a_result_that_does_not_read_back_is_run_again(capsys, tmp_path: Path) -
     assert [r["status"] for r in _rows(out)] == ["ok"] * 3
 
 
+def test_a_radius_larger_than_the_object_fails_its_job_as_regions_refuses_it(
+    capsys, tmp_path: Path
+) -> None:
+    """``patch_radius`` or ``window`` beyond the object's size: the job fails at once with the
+    refusal of ``icr-opt regions`` (it used to run for as long as every patch covering the whole
+    object takes); ``force`` is ``--force``."""
+    near = "0,40,50;0,-40,50;40,0,20"
+    lines = [{"surface": "builtin:cup", "patch_radius": 1e300},
+             {"surface": "builtin:cup", "near": near, "window": 1e300}]  # fmt: skip
+    jobs = _write(tmp_path / "jobs.jsonl", lines)
+    out = tmp_path / "out"
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1", "--quiet")
+    assert rc == 1, err
+    errors = [json.loads(x) for x in (out / "errors.jsonl").read_text().splitlines()]
+    assert [e["error"] for e in errors] == ["InputError"] * 2
+    assert "patch_radius 1e+300 is larger than the object" in errors[0]["message"]
+    assert "window 1e+300 is larger than the object" in errors[1]["message"]
+    spec = normalise({"surface": "builtin:cup", "force": True}, str(tmp_path))
+    assert spec["force"] is True
+
+
 def _rows_header() -> list[str]:
     from icr_opt.sweep import SUMMARY_COLUMNS
 
