@@ -439,11 +439,13 @@ def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path
 
     jobs = _write(tmp_path / "jobs.jsonl",
                   [_job(alpha=round(0.3 + 0.02 * k, 2), patch_radius=0.002) for k in range(16)])  # fmt: skip
-    out = tmp_path / "out"
+    out, tmp = tmp_path / "out", tmp_path / "tmp"
+    tmp.mkdir()  # SIGKILL leaves multiprocessing's pymp-* folder: here, not in /tmp
     proc = subprocess.Popen(
         [sys.executable, "-m", "icr_opt.cli", "batch", str(jobs), "--out", str(out),
          "--processes", "2", "--quiet"],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "TMPDIR": str(tmp)},
     )  # fmt: skip
     family: set[int] = set()
     deadline = time.monotonic() + 120
