@@ -83,8 +83,8 @@ TASK_KEYS = frozenset({"task_gravity", "task_disturbance", "grip_force"})
 #: Job keys that act after the regions: sample and certify ``verify`` family members.
 FAMILY_PARAMETERS = frozenset({"verify", "seed"})
 #: Job keys of the checks before the work, as ``icr-opt regions --force``: ``force`` runs a job
-#: whose patch radius is larger than the object or whose hull is estimated beyond the worker's
-#: available memory (:func:`_preflight`).
+#: whose ``patch_radius`` or ``window`` is larger than the object, or whose hull is estimated
+#: beyond the worker's available memory (:func:`_preflight`).
 CHECK_PARAMETERS = frozenset({"force"})
 #: Convention choices that override the profile's (as ``icr-opt regions --origin`` etc.).
 SURFACE_OPTIONS = frozenset(
@@ -379,6 +379,12 @@ def _chosen_centres(surf: Surface, job: Job) -> tuple[list[int], dict[str, Any]]
         raise InputError(f"prototype must be 'auto', not {c['prototype']!r}")
     key = (job.surface_key, _hashable(sorted((k, _hashable(v)) for k, v in c.items())),
            _hashable(sorted(kw.items())))  # fmt: skip
+    window = c.get("window")
+    if ways == ["near"] and isinstance(window, numbers.Real):  # regions' refusal, before the search
+        from ._safety import check_radius
+
+        force = bool(job.params.get("force"))
+        check_radius(surf, float(window), "window", force=force, style="job")
     g = _SEARCHES.get(key)
     if g is None:
         if ways == ["near"]:
@@ -420,14 +426,14 @@ def _task_of(surf: Surface, params: dict[str, Any]) -> dict[str, Any] | None:
 def _preflight(
     surf: Surface, centres: Sequence[int], params: Mapping[str, Any], force: bool
 ) -> None:
-    """The checks ``icr-opt regions`` makes before the work (:mod:`icr_opt._safety`): a patch
-    radius larger than the object, or a hull estimated beyond this worker's available memory,
-    fails the job before it takes the memory; ``force`` lets it run."""
-    from ._safety import check_hull_memory, check_radius
+    """The memory check ``icr-opt regions`` makes before the work (:mod:`icr_opt._safety`): a
+    grasp whose hull is estimated beyond this worker's available memory fails the job before
+    qhull takes the memory; ``force`` (or a ``max_facets`` of the job's own) lets it run. The
+    radius checks come first, before any prototype search (:func:`_compute`)."""
+    from ._safety import check_hull_memory
     from .contact import ContactModel
 
     r = float(params.get("patch_radius", 0.0) or 0.0)
-    check_radius(surf, r, "patch_radius", force=force, style="job")
     model = ContactModel(
         params.get("mu", 1.0), params.get("cone_edges", 8), surf.conventions.center_wrench,
         params.get("soft_mu"),
@@ -449,11 +455,15 @@ def _compute(job: Job) -> tuple[list[np.ndarray], dict[str, Any]]:
     force = bool(params.pop("force", False))
     params.setdefault("parallel", False)
     from . import _threads
+    from ._safety import check_radius
 
     with _threads.unpinned():  # one worker of many: no CPU of its own to bind to
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             surf = _surface(job)
+            r = params.get("patch_radius", 0.0)
+            if isinstance(r, numbers.Real) and float(r) > 0:  # before any search, as regions does
+                check_radius(surf, float(r), "patch_radius", force=force, style="job")
             task = _task_of(surf, params)
             search = None
             if job.choose:

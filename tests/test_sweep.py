@@ -69,6 +69,19 @@ def test_job_id_is_stable_and_fills_defaults(tmp_path: Path) -> None:
     assert job_id(forced) != job_id(spec)
 
 
+def test_a_byte_order_mark_is_skipped(tmp_path: Path) -> None:
+    """A JOBS file saved with a UTF-8 BOM (Windows editors) reads as without it."""
+    lines = tmp_path / "jobs.jsonl"
+    lines.write_bytes(
+        b'\xef\xbb\xbf{"surface": "builtin:cup"}\r\n{"surface": "builtin:cup", "mu": 0.5}\r\n'
+    )
+    assert [e.spec["mu"] for e in read_jobs(str(lines))] == [1.0, 0.5]
+    grid = tmp_path / "grid.json"
+    text = json.dumps({"objects": ["builtin:cup"], "grid": {"mu": [0.5, 0.7]}}, indent=2)
+    grid.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert [e.spec["mu"] for e in read_jobs(str(grid))] == [0.5, 0.7]
+
+
 def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
     grid = {
         "objects": ["builtin:cup", {"surface": "RedCup_5k.obj", "centers": [1, 2, 3, 4]}],
@@ -106,6 +119,7 @@ def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
         (['{"surface": "builtin:cup", "alpha": 0.5, "tws_radius": 1}'], "field alpha: give alpha"),
         (['{"surface": "builtin:mug"}'], "line 1, field surface: unknown built-in object"),
         (['{"surface": "nowhere.obj", "centers": [1, 2, 3]}'], "field surface: no such mesh file"),
+        (['{"surface": "ycb:no_such_object", "centers": [1, 2, 3]}'], "line 1, field surface: "),
         (['{"mu": 1}'], "line 1, field surface: is required"),
         ([json.dumps({"surface": PATH})], "line 1, field centers: is required"),
         ([json.dumps({"surface": PATH, "centers": 5})], "field centers: must be a non-empty list"),
@@ -144,6 +158,18 @@ def test_grid_expands_objects_then_fields_last_fastest(tmp_path: Path) -> None:
         ([json.dumps({"objects": ["builtin:cup"], "grid": {"mu": 1}})], "field grid.mu: must be"),
         ([json.dumps({"objects": ["builtin:cup"], "grid": {"mu": [1, -1]}})],
          "JOBS grid job 2 (objects[0], mu=-1), field mu"),
+        (['{"surface": "builtin:cup", "solver_opts": ' + "[" * 100000 + "]" * 100000 + "}"],
+         "JOBS line 1: not valid JSON (nested too deeply)"),
+        (['{"objects": ["builtin:cup"], "x": ' + "[" * 100000 + "]" * 100000 + "}"],
+         "JOBS line 1: not valid JSON (nested too deeply)"),
+        (['{"surface": "builtin:cup", "cone_edges": 1e20}'], "field cone_edges: must be <= 10000"),
+        (['{"surface": "builtin:cup", "scale": 1e200}'], "field scale: must be <= 1e+50"),
+        (['{"surface": "builtin:cup", "verify": 100000000}'], "field verify: must be <= 1000000"),
+        (['{"surface": "builtin:cup", "seed": -1}'], "field seed: must be >= 0, not -1"),
+        (['{"surface": "builtin:cup", "name": "a\\ud800b"}'],
+         "JOBS line 1, field name: holds text that is not valid Unicode"),
+        (['{"surface": "builtin:cup", "solver_opts": {"x": ["\\udc80"]}}'],
+         "JOBS line 1, field solver_opts: holds text that is not valid Unicode"),
     ],
 )  # fmt: skip
 def test_bad_jobs_exit_2_naming_line_and_field(
@@ -173,6 +199,54 @@ def test_bad_options_exit_2(capsys, tmp_path: Path, args: list[str], needle: str
     (tmp_path / "file").write_text("x")
     rc, err = _batch(capsys, str(jobs), "--out", str(tmp_path / "file"))
     assert rc == 2 and "is not a folder" in err
+
+
+@pytest.mark.parametrize(
+    ("layout", "needle"),
+    [
+        ({}, "the folder name is empty"),
+        ({"results": "file"}, "is not a folder"),
+        ({"summary.csv": "dir"}, "summary.csv: it is a directory"),
+        ({"errors.jsonl": "dir"}, "errors.jsonl: it is a directory"),
+        ({".lock": "dir"}, ".lock: it is a directory"),
+        ({".": "read-only"}, "is read-only"),
+        ({"results": "read-only"}, "is read-only"),
+    ],
+)
+def test_an_out_folder_that_cannot_be_written_is_exit_2_before_any_work(
+    capsys, monkeypatch, tmp_path: Path, layout: dict, needle: str
+) -> None:
+    monkeypatch.chdir(tmp_path)  # --out "" was this folder
+    jobs = _write(tmp_path / "jobs.jsonl", [{"surface": "builtin:cup"}])
+    out = tmp_path / "out"
+    out.mkdir()
+    for name, kind in layout.items():
+        if kind == "file":
+            (out / name).write_text("x")
+        elif kind == "dir":
+            (out / name).mkdir()
+        else:
+            (out / name).mkdir(exist_ok=True)
+    before = sorted(p.name for p in out.iterdir())
+    for name, kind in layout.items():
+        if kind == "read-only":
+            (out / name).chmod(0o555)
+    try:
+        rc, err = _batch(capsys, str(jobs), "--out", str(out) if layout else "", "--quiet")
+    finally:
+        for name in layout:
+            (out / name).chmod(0o755)
+    assert rc == 2 and err.count("\n") == 1 and err.startswith("icr-opt: error: --out"), err
+    assert needle in err
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert not (tmp_path / "summary.csv").exists() and not (tmp_path / "results").exists()
+
+
+def test_an_out_folder_inside_new_folders_is_made(capsys, tmp_path: Path) -> None:
+    jobs = _write(tmp_path / "jobs.jsonl", [{"surface": "builtin:cup"}])
+    out = tmp_path / "a" / "b" / "out"
+    assert _batch(capsys, str(jobs), "--out", str(out), "--quiet", "--processes", "1")[0] == 0
+    assert len(_results(out / "results")) == 1
 
 
 def _rows(out: Path) -> list[dict]:
@@ -246,6 +320,50 @@ def test_a_killed_run_is_repaired(capsys, tmp_path: Path) -> None:
     rows = _rows(out)
     assert [r["id"] for r in rows] == [a.id, b.id] and all(r["status"] == "ok" for r in rows)
     assert rows[0]["region_sizes"]  # rebuilt from the result file
+
+
+@requires_reference
+def test_a_result_that_does_not_read_back_is_run_again(capsys, tmp_path: Path) -> None:
+    """An empty result file (what a crash can leave of a rename whose data never reached the
+    disk) or one that is not JSON is not a done job, whatever summary.csv says."""
+    jobs = _write(tmp_path / "jobs.jsonl", [_job(alpha=0.5), _job(alpha=0.4), _job(alpha=0.3)])
+    out = tmp_path / "out"
+    assert _batch(capsys, str(jobs), "--out", str(out), "--processes", "1")[0] == 0
+    a, b, c = read_jobs(str(jobs))
+    want = json.loads((out / "results" / f"{a.id}.json").read_text())["regions"]
+    (out / "results" / f"{a.id}.json").write_text("")  # its row still says ok
+    (out / "results" / f"{b.id}.json").write_text('{"regions": [[1, 2')
+    rows = [r for r in _rows(out) if r["id"] != b.id]
+    with open(out / "summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=_rows_header())
+        w.writeheader()
+        w.writerows(rows)
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1")
+    assert rc == 0 and "1 already done, 0 failed before, 2 to run" in err, err
+    assert json.loads((out / "results" / f"{a.id}.json").read_text())["regions"] == want
+    assert json.loads((out / "results" / f"{b.id}.json").read_text())["job"]["id"] == b.id
+    assert [r["status"] for r in _rows(out)] == ["ok"] * 3
+
+
+def test_a_radius_larger_than_the_object_fails_its_job_as_regions_refuses_it(
+    capsys, tmp_path: Path
+) -> None:
+    """``patch_radius`` or ``window`` beyond the object's size: the job fails at once with the
+    refusal of ``icr-opt regions`` (it used to run for as long as every patch covering the whole
+    object takes); ``force`` is ``--force``."""
+    near = "0,40,50;0,-40,50;40,0,20"
+    lines = [{"surface": "builtin:cup", "patch_radius": 1e300},
+             {"surface": "builtin:cup", "near": near, "window": 1e300}]  # fmt: skip
+    jobs = _write(tmp_path / "jobs.jsonl", lines)
+    out = tmp_path / "out"
+    rc, err = _batch(capsys, str(jobs), "--out", str(out), "--processes", "1", "--quiet")
+    assert rc == 1, err
+    errors = [json.loads(x) for x in (out / "errors.jsonl").read_text().splitlines()]
+    assert [e["error"] for e in errors] == ["InputError"] * 2
+    assert "patch_radius 1e+300 is larger than the object" in errors[0]["message"]
+    assert "window 1e+300 is larger than the object" in errors[1]["message"]
+    spec = normalise({"surface": "builtin:cup", "force": True}, str(tmp_path))
+    assert spec["force"] is True
 
 
 def _rows_header() -> list[str]:
@@ -326,11 +444,13 @@ def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path
 
     jobs = _write(tmp_path / "jobs.jsonl",
                   [_job(alpha=round(0.3 + 0.02 * k, 2), patch_radius=0.002) for k in range(16)])  # fmt: skip
-    out = tmp_path / "out"
+    out, tmp = tmp_path / "out", tmp_path / "tmp"
+    tmp.mkdir()  # SIGKILL leaves multiprocessing's pymp-* folder: here, not in /tmp
     proc = subprocess.Popen(
         [sys.executable, "-m", "icr_opt.cli", "batch", str(jobs), "--out", str(out),
          "--processes", "2", "--quiet"],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "TMPDIR": str(tmp)},
     )  # fmt: skip
     family: set[int] = set()
     deadline = time.monotonic() + 120
@@ -352,6 +472,52 @@ def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path
         assert not [p for p in family if _alive(p)]
     finally:
         proc.wait()
+
+
+@requires_reference
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the workers")
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])
+def test_sigterm_of_a_pool_batch_ends_it_as_ctrl_c_does(tmp_path: Path, signame: str) -> None:
+    """SIGTERM (or SIGHUP) stops the workers, rewrites the logs (a row a job) and removes the
+    pool's temporary folder, then exits 128 + the signal; the next run does only the rest."""
+    import signal
+    import time
+
+    jobs = _write(tmp_path / "jobs.jsonl",
+                  [_job(alpha=round(0.3 + 0.02 * k, 2), patch_radius=0.002) for k in range(16)])  # fmt: skip
+    out, tmp = tmp_path / "out", tmp_path / "tmp"
+    tmp.mkdir()
+    argv = [sys.executable, "-m", "icr_opt.cli", "batch", str(jobs), "--out", str(out),
+            "--processes", "2", "--quiet"]  # fmt: skip
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, env=env)  # fmt: skip
+    family: set[int] = set()
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        for c in _children(proc.pid):
+            family |= {c, *_children(c)}
+        if (out / "results").is_dir() and _results(out / "results"):
+            break
+        time.sleep(0.01)
+    sig = getattr(signal, signame)
+    proc.send_signal(sig)
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode == 128 + sig, err
+    assert err == f"icr-opt: terminated by signal {int(sig)}\n"
+    done = _results(out / "results")
+    assert 0 < len(done) < 16, "the signal came too late to test anything"
+    rows = _rows(out)
+    assert len(rows) == 16 and sum(r["status"] == "ok" for r in rows) == len(done)
+    assert len(family) >= 3  # the forkserver and two workers
+    deadline = time.monotonic() + 30  # the forkserver and resource tracker end on their own
+    while any(_alive(p) for p in family) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [p for p in family if _alive(p)]
+    assert os.listdir(tmp) == []  # multiprocessing's pymp-* folder
+    out2 = subprocess.run(argv[:-1], cwd=ROOT, capture_output=True, text=True, env=env)
+    assert out2.returncode == 0, out2.stderr
+    assert f"{len(done)} already done, 0 failed before, {16 - len(done)} to run" in out2.stderr
 
 
 def test_batch_help_has_an_example(capsys) -> None:
