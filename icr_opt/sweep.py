@@ -39,7 +39,8 @@ DIR gets
 - ``results/ID.json`` for each job that succeeded, written atomically as it finishes: the
   ``icr-opt regions --json`` document plus a ``job`` key (its id, source line, fields, worker,
   attempts and times). ``ID`` is the first 16 hex digits of the SHA-256 of the job's fields with
-  the defaults filled in (canonical JSON), so it names the same job in every run;
+  the defaults filled in (canonical JSON) and of the contents of its mesh and task files, so it
+  names the same job in every run, and a mesh edited or of another folder is a new job;
 - ``errors.jsonl``: one line a failed job (id, source, error class and message);
 - ``summary.csv``: a row a job, in JOBS order: key parameters, region sizes, times, status
   (``ok``, ``failed`` or ``pending``).
@@ -400,10 +401,37 @@ def _check_task(spec: dict[str, Any], folder: str) -> None:
             raise _FieldError("task", " ".join(str(exc).split())) from None
 
 
-def job_id(spec: dict[str, Any]) -> str:
-    """The stable id of a normalised job: 16 hex digits of the SHA-256 of its canonical JSON."""
-    text = json.dumps(spec, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+def job_id(spec: dict[str, Any], files: dict[str, str] | None = None) -> str:
+    """The stable id of a normalised job: 16 hex digits of the SHA-256 of its canonical JSON,
+    with the digests of the files it reads (:func:`_file_digests`) where it reads any."""
+    key = {**spec, "files": files} if files else spec
+    text = json.dumps(key, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _file_digests(spec: dict[str, Any], folder: str, seen: dict[str, str]) -> dict[str, str]:
+    """SHA-256 of the mesh and task files a job reads, by field: a job's id follows what its
+    files hold, not only the paths JOBS wrote, so that ``mesh.obj`` of another folder or an
+    edited mesh is a new job, never one already done. ``seen`` caches each path's digest."""
+    paths = {}
+    if not spec["surface"].startswith(("builtin:", "ycb:")):
+        paths["surface"] = spec["surface"]
+    if "task" in spec:
+        paths["task"] = spec["task"]
+    out = {}
+    for k, rel in paths.items():
+        path = os.path.abspath(os.path.join(folder, rel))
+        if path not in seen:
+            h = hashlib.sha256()
+            try:
+                with open(path, "rb") as fh:
+                    for block in iter(lambda fh=fh: fh.read(1 << 20), b""):
+                        h.update(block)
+            except OSError as exc:
+                raise _FieldError(k, f"cannot read {path}: {exc.strerror or exc}") from None
+            seen[path] = h.hexdigest()
+        out[k] = seen[path]
+    return out
 
 
 def _job(spec: dict[str, Any], folder: str) -> Any:
@@ -487,13 +515,15 @@ def read_jobs(path: str) -> list[Entry]:
         raise InputError(f"JOBS {path} holds no job")
     entries: list[Entry] = []
     seen: dict[str, str] = {}
+    digests: dict[str, str] = {}
     for source, fields in raw:
         try:
             spec = normalise(fields, folder)
+            files = _file_digests(spec, folder, digests)
         except _FieldError as exc:
             where = f"JOBS {source}" + (f", field {exc.field}" if exc.field else "")
             raise InputError(f"{where}: {exc.message}") from None
-        jid = job_id(spec)
+        jid = job_id(spec, files)
         if jid in seen:
             raise InputError(f"JOBS {source}: the same job as {seen[jid]}")
         seen[jid] = source

@@ -601,3 +601,29 @@ def test_jobs_take_the_tasks_of_regions(capsys, tmp_path: Path) -> None:
     res = compute_regions(surf, docs[1]["centers"], task=task, parallel=False)
     assert docs[1]["regions"] == [r.tolist() for r in res.regions]
     assert docs[1]["parameters"]["task"]["source"] == "file"
+
+
+def test_a_job_id_follows_its_mesh_and_task_files_contents(capsys, tmp_path: Path) -> None:
+    """Two JOBS files in two folders that both name ``mesh.obj`` share one ``--out``: the second
+    mesh's jobs are computed, not skipped as done; an edited mesh is a new job too; the same
+    bytes are the same job."""
+    import shutil
+
+    out = tmp_path / "out"
+    sizes = []
+    for name, model in (("a", "RedCup_5k"), ("b", "sphere"), ("c", "sphere")):
+        folder = tmp_path / name
+        folder.mkdir()
+        shutil.copy(DATA / f"{model}.obj", folder / "mesh.obj")
+        centres = next(v["centers"] for v in reference_vectors() if v["model"] == model)
+        job = {**_job(), "surface": "mesh.obj", "centers": centres}
+        rc, err = _batch(capsys, str(_write(folder / "jobs.jsonl", [job])), "--out", str(out),
+                         "--processes", "1", "--quiet")  # fmt: skip
+        assert rc == 0, err
+        sizes.append(len(_results(out / "results")))
+    assert sizes == [1, 2, 2]  # c holds b's bytes: already done
+    with open(tmp_path / "c" / "mesh.obj", "a") as fh:
+        fh.write("# edited\n")
+    rc, err = _batch(capsys, str(tmp_path / "c" / "jobs.jsonl"), "--out", str(out),
+                     "--processes", "1", "--quiet")  # fmt: skip
+    assert rc == 0 and len(_results(out / "results")) == 3
