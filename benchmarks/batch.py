@@ -43,8 +43,8 @@ blocks decides nothing near a 5 % target. Beside them: the overhead measured wit
 (wall time less the jobs' own times, the machinery's own cost, which drift moves least), and
 each executor's median times. Regions are checked identical everywhere.
 
-    python -m benchmarks.batch --repeats 25                  # 20 grasps, about 20 minutes
-    python -m benchmarks.batch --repeats 25 --phases dask_1  # one phase: overhead on Dask
+    python -m benchmarks.batch --repeats 21                  # 20 grasps, about 16 minutes
+    python -m benchmarks.batch --repeats 21 --phases dask_1  # one phase: overhead on Dask
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
 """
 
