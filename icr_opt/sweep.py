@@ -422,11 +422,11 @@ def _file_digests(spec: dict[str, Any], folder: str, seen: dict[str, str]) -> di
     for k, rel in paths.items():
         path = os.path.abspath(os.path.join(folder, rel))
         if path not in seen:
-            h = hashlib.sha256()
             try:
                 with open(path, "rb") as fh:
-                    for block in iter(lambda fh=fh: fh.read(1 << 20), b""):
-                        h.update(block)
+                    h = hashlib.file_digest(fh, "sha256") if hasattr(hashlib, "file_digest") else (
+                        hashlib.sha256(fh.read())
+                    )  # fmt: skip
             except OSError as exc:
                 raise _FieldError(k, f"cannot read {path}: {exc.strerror or exc}") from None
             seen[path] = h.hexdigest()
