@@ -160,7 +160,7 @@ def _mesh_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply coordinates, e.g. 1000 for metres -> millimetres")  # fmt: skip
     p.add_argument("--conventions", choices=["paper", "icrcpp"], default="paper",
-                   help="convention profile (see CONVENTIONS.md)")  # fmt: skip
+                   help="convention profile (see docs/conventions.md)")  # fmt: skip
     p.add_argument("--origin", default=None, help="wrench origin: centroid, zero or x,y,z")
     p.add_argument("--normals", choices=["faces", "file"], default=None,
                    help="inward normals from the faces or as stored in the file")  # fmt: skip

@@ -1,4 +1,4 @@
-"""Who fills a shared zone: the rules of ``CONVENTIONS.md``, "Shared points".
+"""Who fills a shared zone: the rules of ``docs/conventions.md``, "Shared points".
 
 Where the patches of several fingers overlap, a shared point's wrenches enter the grasp once per
 finger, but the guarantee of parallel shifting asks only that every search zone hold *some*

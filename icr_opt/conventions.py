@@ -36,7 +36,7 @@ NormalsSpec = Literal["faces", "file"]
 PatchMetric = Literal["edge", "euclidean"]
 
 #: Who fills the zone of a GWS vertex whose contact point lies in several fingers' patches
-#: (``CONVENTIONS.md``, "Shared points"): one finger, by the nearest centre (``nearest``) or by
+#: (``docs/conventions.md``, "Shared points"): one finger, by the nearest centre (``nearest``) or by
 #: icrcpp's hull input order (``icrcpp``), or every finger that holds the point (``every``,
 #: sound but stricter than the guarantee needs).
 SHARED_ZONES = ("nearest", "icrcpp", "every")

@@ -1,4 +1,4 @@
-"""An independent, slow reference of icrcpp's rule for shared zones (``CONVENTIONS.md``).
+"""An independent, slow reference of icrcpp's rule for shared zones (``docs/conventions.md``).
 
 Patches by icrcpp's own breadth-first search, the hull input in icrcpp's order with repeats,
 scipy's qhull called directly, zones from the raw simplices, each zone owned by the finger whose

@@ -1,4 +1,4 @@
-"""Shared zones of overlapping patches (``CONVENTIONS.md``, "Shared points").
+"""Shared zones of overlapping patches (``docs/conventions.md``, "Shared points").
 
 ``icrcpp``: icrcpp's rule, checked against the independent slow reference of
 ``shared_reference.py`` on grasps whose patches overlap, on the three icrcpp models.
