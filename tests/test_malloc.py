@@ -85,9 +85,13 @@ def test_pool_workers_keep_freed_memory() -> None:
     assert kept >= SIZE
 
 
-def test_a_batch_run_in_the_clis_own_process_keeps_freed_memory(tmp_path: Path) -> None:
+def test_a_batch_run_in_the_clis_own_process_keeps_freed_memory(
+    monkeypatch, tmp_path: Path
+) -> None:
     """``icr-opt batch --processes 1`` runs the jobs in its own process, which is then the
     worker (a library call in the user's process leaves their malloc alone)."""
+    for k in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_"):  # a Dask nanny's, say
+        monkeypatch.delenv(k, raising=False)
     jobs = tmp_path / "jobs.jsonl"
     jobs.write_text('{"surface": "builtin:cup"}\n')
     run = (
@@ -95,11 +99,11 @@ def test_a_batch_run_in_the_clis_own_process_keeps_freed_memory(tmp_path: Path) 
         f"assert main(['batch', {str(jobs)!r}, '--out', {str(tmp_path / 'out')!r},"
         " '--processes', '1', '--quiet']) == 0"
     )
-    assert _kept(run, _clean_env()) >= SIZE
+    assert _kept(run) >= SIZE
     library = (
         "from icr_opt.batch import compute_many\n"
         "from icr_opt.objects import prototype_grasp\n"
         "compute_many([{'surface': 'builtin:cup', 'centers': prototype_grasp('cup').tolist()}],"
         " processes=1, progress=False, alpha=0.5)"
     )
-    assert _kept(library, _clean_env()) < SIZE
+    assert _kept(library) < SIZE
