@@ -441,11 +441,9 @@ def local_cluster(workers: int, retries: int = 2) -> Iterator[Any]:
     times (:class:`DaskRunner` sends each worker one task at a time, so a death counts
     against that one).
 
-    Where the system has it, the workers are forked from a forkserver that has imported and
+    Where the system has it, the workers are forked from the forkserver that has imported and
     warmed up the pipeline (:data:`PRELOAD`, as the local pool's workers are), not spawned
-    afresh: they start and restart faster, and on the 2-core VM a spawned worker ran the same
-    jobs 10-11 % slower than a forked one in two paired trials of three (2 % faster in the
-    third), as if a process's fresh memory kept it slow for life.
+    afresh, so that they start, restart and run as the pool's do (docs/performance.md).
     """
     _need_distributed()
     import logging

@@ -418,15 +418,14 @@ def _file_digests(spec: dict[str, Any], folder: str, seen: dict[str, str]) -> di
         paths["surface"] = spec["surface"]
     if "task" in spec:
         paths["task"] = spec["task"]
+    file_digest = getattr(hashlib, "file_digest", None)  # Python 3.11; 3.10 reads it whole
     out = {}
     for k, rel in paths.items():
         path = os.path.abspath(os.path.join(folder, rel))
         if path not in seen:
             try:
                 with open(path, "rb") as fh:
-                    h = hashlib.file_digest(fh, "sha256") if hasattr(hashlib, "file_digest") else (
-                        hashlib.sha256(fh.read())
-                    )  # fmt: skip
+                    h = file_digest(fh, "sha256") if file_digest else hashlib.sha256(fh.read())
             except OSError as exc:
                 raise _FieldError(k, f"cannot read {path}: {exc.strerror or exc}") from None
             seen[path] = h.hexdigest()
