@@ -35,7 +35,26 @@ From the blocks:
 - the **speedup** of 2 workers over 1: of each executor's time over its own block's serial loop,
   the 1-worker one over the 2-worker one (target >= 1.7 on 2 cores).
 
-Both are quoted as the median over the repeats, with their range and a distribution-free 95 %
+and, in the last phase, **the per-job overhead paired job by job**. The machine's speed swings
+within seconds, so even blocks of a few jobs, run back to back, differ by 10-20 % in either
+direction, and the overhead's interval stays wider than its target. The *paired phase* takes
+the pairs closer: a warm 1-worker executor (the pool, then the LocalCluster, one alive at a
+time) and this process run the same job one after the other (in a random order), ``--pairs``
+rounds of the 20 jobs; each pair's overhead is the executor's wall time for that job alone
+(submitted, run in the worker, its result back here) less the plain loop's time for it. A job
+sent alone pays the whole round trip, which a batch overlaps with the next job (the pool keeps
+one job queued ahead, Dask sends the next task before it fetches a result), so this is an upper
+bound of the steady per-job overhead of a long batch. It leaves out what a call pays once,
+which the blocks include: the pool's cold start, and the first touch of the memory a fresh
+worker grows into (``benchmarks.fresh_memory``). Beside it, its two parts: the job's own time in
+the worker less this process's, and the round trip (wall time less the job's own time).
+
+This process runs its jobs with glibc's default malloc, as a user's own loop does, and the
+workers keep freed memory for their next job (:mod:`icr_opt._malloc`), which saves them page
+faults; ``--keep-freed-memory`` gives this process the workers' setting, so that the comparison
+is of the executors' machinery alone.
+
+All are quoted as the median over the repeats (or pairs), with their range and a distribution-free 95 %
 confidence interval of the median (from order statistics: :func:`median_ci`). A target is
 *met* when the whole interval meets it, *missed* when none of it does, and *undecided* (run
 more repeats) otherwise: single blocks swing by 20-40 % on this VM, so a median of a few
@@ -45,6 +64,8 @@ each executor's median times. Regions are checked identical everywhere.
 
     python -m benchmarks.batch --repeats 21                  # 20 grasps, about 16 minutes
     python -m benchmarks.batch --repeats 21 --phases dask_1  # one phase: overhead on Dask
+    python -m benchmarks.batch --phases paired --pairs 10    # overhead paired job by job
+    python -m benchmarks.batch --phases paired --pairs 10 --keep-freed-memory
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
 """
 
@@ -67,7 +88,7 @@ HERE = Path(__file__).resolve().parent
 DATA = Path(os.environ.get("ICR_REFERENCE_DATA", HERE.parent / "tests" / "data" / "icrcpp"))
 MODEL = "RedCup_5k"
 #: The benchmark's phases, in the order they run (see the module).
-PHASES = ("pool", "dask_1", "dask_2")
+PHASES = ("pool", "dask_1", "dask_2", "paired")
 #: Issue 25's targets on 2 cores: 2 workers against 1, and the 1-worker executor's per-job
 #: overhead against the serial loop, as a fraction of the median job.
 SPEEDUP_TARGET = 1.7
@@ -167,6 +188,62 @@ def _noop(index: int, job: Any, errors: str) -> Any:
     return JobResult(index, job, [], None, None, 0.0)
 
 
+def _paired_phase(
+    jobs: list[Any], grasps: list[list[int]], common: dict[str, Any], rounds: int,
+    rng: random.Random, executors: list[str],
+) -> tuple[list[dict[str, Any]], bool]:  # fmt: skip
+    """The paired phase (see the module): for each executor in ``executors`` (``pool``,
+    ``dask``), warm with one worker, ``rounds`` rounds of every job run once by it and once
+    here, in a random order. Each pair's times, and whether every region matched."""
+    from icr_opt.batch import run_job
+    from icr_opt.datasets import load_surface
+    from icr_opt.executors import DaskRunner, PoolRunner, local_cluster
+    from icr_opt.regions import compute_regions
+
+    surf = load_surface(str(DATA / f"{MODEL}.obj"), "icrcpp")
+    pairs: list[dict[str, Any]] = []
+    same = True
+
+    def here(k: int) -> tuple[float, list]:
+        t = time.perf_counter()
+        res = compute_regions(surf, grasps[k], parallel=False, **common)
+        return time.perf_counter() - t, [r.tolist() for r in res.regions]
+
+    def run(name: str, send: Any) -> None:
+        nonlocal same
+        for rnd in range(rounds):
+            for k in range(len(jobs)):
+                first = rng.choice(("here", name))
+                for side in (first, name if first == "here" else "here"):
+                    if side == "here":
+                        main_s, mine = here(k)
+                    else:
+                        t = time.perf_counter()
+                        res = send(k)
+                        wall = time.perf_counter() - t
+                same = same and mine == [r.tolist() for r in res.regions or []]
+                pairs.append(dict(executor=name, round=rnd, job=k, first=first, main_s=main_s,
+                                  wall_s=wall, worker_job_s=res.seconds))  # fmt: skip
+            print(f"paired phase, {name}: round {rnd + 1} of {rounds}", file=sys.stderr)
+
+    for name in executors:
+        if name == "pool":
+            runner = PoolRunner(1)
+            pool = runner._new_pool([jobs[0]])  # compute_many's pool, kept warm here
+            try:
+                pool.submit(run_job, 0, jobs[0], "raise").result()
+                run("pool", lambda k, p=pool: p.submit(run_job, k, jobs[k], "raise").result())
+            finally:
+                pool.shutdown()
+        else:
+            with local_cluster(1) as client:
+                client.wait_for_workers(1)
+                client.run(run_job, 0, jobs[0])
+                one = DaskRunner(client)  # each job sent alone, through the batch's own path
+                run("dask", lambda k, d=one: next(iter(d.run([(k, jobs[k])], "raise"))))
+    return pairs, same
+
+
 def _forget_surfaces() -> None:
     """Empty this worker's surface cache, so that the next run loads the mesh again."""
     from icr_opt import batch
@@ -201,6 +278,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster runs")
     ap.add_argument("--phases", default=",".join(PHASES),
                     help=f"the phases to run, comma-separated (default: {','.join(PHASES)})")  # fmt: skip
+    ap.add_argument("--pairs", type=int, default=5,
+                    help="rounds of the jobs in the paired phase (default: 5)")  # fmt: skip
+    ap.add_argument("--keep-freed-memory", action="store_true",
+                    help="run this process's jobs with the workers' malloc settings "
+                    "(icr_opt._malloc), to compare the executors' machinery alone")  # fmt: skip
     ap.add_argument("--seed", type=int, default=0, help="seeds the order of blocks and runs")
     ap.add_argument("--out", default=str(HERE / "results"))
     a = ap.parse_args(argv)
@@ -211,6 +293,9 @@ def main(argv: list[str] | None = None) -> int:
     import tempfile
 
     import icr_opt._batch_warmup  # noqa: F401 - the serial loop starts warm, as the workers do
+    from icr_opt._malloc import keep_freed_memory
+
+    kept = keep_freed_memory() if a.keep_freed_memory else False
     from icr_opt.batch import Job, run_job
     from icr_opt.executors import DaskRunner, PoolRunner, local_cluster
 
@@ -283,8 +368,14 @@ def main(argv: list[str] | None = None) -> int:
         for w in (1, 2) if dask else ():  # then the cluster's
             if f"dask_{w}" in phases:
                 cluster_phase(w, Path(tmp))
+    pairs: list[dict[str, Any]] = []
+    paired_same = True
+    if "paired" in phases:
+        names = ["pool", "dask"] if dask else ["pool"]
+        rng.shuffle(names)
+        pairs, paired_same = _paired_phase(jobs, grasps, common, a.pairs, rng, names)
 
-    same = all(r == regions["serial"] for r in regions.values())
+    same = paired_same and all(r == regions["serial"] for r in regions.values())
 
     def at(block: str, executor: str, workers: int, rep: int) -> dict[str, Any]:
         return next(r for r in runs if (r["block"], r["executor"], r["workers"], r["repeat"])
@@ -296,14 +387,15 @@ def main(argv: list[str] | None = None) -> int:
         block = "pool" if e == "pool" else f"dask_{w}"
         return at(block, e, w, k)["started_s"], at(block, "serial", 1, k)["seconds"]
 
-    def spread(values: list[float], target: float, at_most: bool) -> dict[str, Any]:
+    def spread(values: list[float], target: float | None, at_most: bool) -> dict[str, Any]:
+        """Median, range and 95 % interval of ``values``; the verdict, where there is a target."""
         ci = median_ci(values)
         return dict(median=statistics.median(values), min=min(values), max=max(values),
                     ci95=list(ci), target=target,
-                    verdict=verdict(ci, target, at_most, len(values)))  # fmt: skip
+                    verdict=None if target is None else verdict(ci, target, at_most, len(values)))  # fmt: skip
 
-    job_s = statistics.median(job_times)
-    load_s = statistics.median(loads)
+    job_s = statistics.median(job_times) if job_times else None
+    load_s = statistics.median(loads) if loads else None
     summary: dict[str, Any] = {}
     for e in ("serial", "pool", "dask"):
         for w in (1, 2):
@@ -333,36 +425,73 @@ def main(argv: list[str] | None = None) -> int:
                 )
             summary[f"{e}_{w}"] = row
 
+    paired: dict[str, Any] = {}
+    for e in ("pool", "dask"):
+        mine = [p for p in pairs if p["executor"] == e]
+        if not mine:
+            continue
+        main_ms = statistics.median(p["main_s"] for p in mine) * 1e3
+        paired[e] = dict(
+            pairs=len(mine),
+            main_job_ms=main_ms,
+            worker_job_ms=statistics.median(p["worker_job_s"] for p in mine) * 1e3,
+            job_difference_ms=spread([(p["worker_job_s"] - p["main_s"]) * 1e3 for p in mine],
+                                     None, at_most=True),
+            round_trip_ms=spread([(p["wall_s"] - p["worker_job_s"]) * 1e3 for p in mine],
+                                 None, at_most=True),
+            overhead_ms=spread([(p["wall_s"] - p["main_s"]) * 1e3 for p in mine],
+                               OVERHEAD_TARGET * main_ms, at_most=True),
+        )  # fmt: skip
+
     def cell(v: Any, f: str) -> str:
         if v is None:
             return "-"
         if isinstance(v, dict):
             lo, hi = v["ci95"]
-            return f"{v['median']:{f}} [{lo:{f}}, {hi:{f}}] {v['verdict']}"
+            tail = f" {v['verdict']}" if v["verdict"] else ""
+            return f"{v['median']:{f}} [{lo:{f}}, {hi:{f}}]{tail}"
         return format(v, f)
 
-    print(
-        "\n| executor | workers | median s | jobs/s | speedup 2 vs 1 | overhead ms/job vs the"
-        " serial loop | in the run ms/job | cold start s |"
-    )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
-    for key, row in summary.items():
-        e, w = key.rsplit("_", 1)
-        print(f"| {e} | {w} | {row['median_s']:.2f} | {row['jobs_per_s']:.2f} |"
-              f" {cell(row['speedup'], '.2f')} | {cell(row['overhead_ms'], '.1f')} |"
-              f" {cell(row['overhead_in_run_ms'], '.1f')} | {cell(row['cold_start_s'], '.2f')} |")  # fmt: skip
-    print(
-        f"\n{n} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}, {a.repeats} repeats; median "
-        f"job {job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms), mesh load "
-        f"{load_s * 1e3:.0f} ms (in the serial loop and once in each worker); regions "
-        f"identical: {same}. Speedup and overhead are medians over the repeats, from times "
-        "taken back to back with the serial loop in one block, with their 95 % confidence "
-        "interval in brackets and the verdict against the target (speedup >= "
-        f"{SPEEDUP_TARGET}, overhead <= {OVERHEAD_TARGET:.0%} of the median job); the "
-        "executor is started: jobs/s and "
-        "the overhead leave out the pool's cold start, paid by every compute_many call; the "
-        "LocalCluster's cold start (start-up and first job) is paid once."
-    )
+    if summary:
+        print(
+            "\n| executor | workers | median s | jobs/s | speedup 2 vs 1 | overhead ms/job vs"
+            " the serial loop | in the run ms/job | cold start s |"
+        )
+        print("|---|---:|---:|---:|---:|---:|---:|---:|")
+        for key, row in summary.items():
+            e, w = key.rsplit("_", 1)
+            print(f"| {e} | {w} | {row['median_s']:.2f} | {row['jobs_per_s']:.2f} |"
+                  f" {cell(row['speedup'], '.2f')} | {cell(row['overhead_ms'], '.1f')} |"
+                  f" {cell(row['overhead_in_run_ms'], '.1f')} | {cell(row['cold_start_s'], '.2f')} |")  # fmt: skip
+        print(
+            f"\n{n} grasps on {MODEL}, r = {a.radius:g}, {a.inclusion}, {a.repeats} repeats; "
+            f"median job {job_s * 1e3:.0f} ms in the serial loop (5 % = {job_s * 50:.1f} ms), "
+            f"mesh load {load_s * 1e3:.0f} ms (in the serial loop and once in each worker). "
+            "Speedup and overhead are medians over the repeats, from times taken back to back "
+            "with the serial loop in one block, with their 95 % confidence interval in brackets "
+            f"and the verdict against the target (speedup >= {SPEEDUP_TARGET}, overhead <= "
+            f"{OVERHEAD_TARGET:.0%} of the median job); the executor is started: jobs/s and the "
+            "overhead leave out the pool's cold start, paid by every compute_many call; the "
+            "LocalCluster's cold start (start-up and first job) is paid once."
+        )
+    if paired:
+        print(
+            "\n| executor, 1 worker | pairs | job here ms | job in the worker ms | job in the"
+            " worker less here ms | round trip ms | overhead ms/job vs the plain loop, paired |"
+        )
+        print("|---|---:|---:|---:|---:|---:|---:|")
+        for e, row in paired.items():
+            print(f"| {e} | {row['pairs']} | {row['main_job_ms']:.0f} | {row['worker_job_ms']:.0f} |"
+                  f" {cell(row['job_difference_ms'], '.1f')} | {cell(row['round_trip_ms'], '.1f')} |"
+                  f" {cell(row['overhead_ms'], '.1f')} |")  # fmt: skip
+        print(
+            f"\nThe paired phase: {a.pairs} rounds of the {n} jobs, each run alone by a warm "
+            "1-worker executor and by this process, in a random order; medians over the pairs, "
+            "with their 95 % confidence interval, and the overhead's verdict against 5 % of the "
+            "median job here. A job sent alone pays the round trip that a batch overlaps: an "
+            "upper bound of a long batch's steady per-job overhead."
+        )
+    print(f"\nRegions identical everywhere: {same}.")
     doc = {
         "benchmark": "batch",
         "model": MODEL,
@@ -371,6 +500,10 @@ def main(argv: list[str] | None = None) -> int:
         "repeats": a.repeats,
         "runs": runs,
         "summary": summary,
+        "pairs": pairs,
+        "paired": paired,
+        "paired_rounds": a.pairs,
+        "serial_loop_keeps_freed_memory": kept,
         "median_job_s": job_s,
         "mesh_load_s": load_s,
         "seed": a.seed,

@@ -131,3 +131,23 @@ def test_the_batch_benchmarks_median_interval_is_the_textbook_one() -> None:
     assert verdict((1.6, 1.9), 1.7, at_most=False) == "undecided"
     assert verdict((1.5, 1.6), 1.7, at_most=False) == "missed"
     assert verdict((20.0, 25.0), 18.5, at_most=True, n=5) == "undecided"  # too few to say
+
+
+def test_the_batch_benchmarks_paired_phase_runs(tmp_path: Path) -> None:
+    """``--phases paired`` on the pool alone: every pair's times, regions checked, each part's
+    median and interval, and the overhead's verdict against 5 % of the job here."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "benchmarks.batch", "--phases", "paired", "--no-dask",
+         "--grasps", "2", "--pairs", "2", "--out", str(tmp_path)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    doc = json.loads((tmp_path / "batch.json").read_text())
+    assert doc["regions_identical"] and not doc["runs"] and not doc["summary"]
+    assert len(doc["pairs"]) == 4 and {p["executor"] for p in doc["pairs"]} == {"pool"}
+    assert all(p["wall_s"] >= p["worker_job_s"] > 0 and p["main_s"] > 0 for p in doc["pairs"])
+    row = doc["paired"]["pool"]
+    assert row["pairs"] == 4 and row["overhead_ms"]["verdict"] == "undecided"  # under 6 pairs
+    assert row["overhead_ms"]["target"] == pytest.approx(0.05 * row["main_job_ms"])
+    assert row["round_trip_ms"]["verdict"] is None
+    assert "| pool | 4 |" in proc.stdout
