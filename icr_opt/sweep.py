@@ -478,14 +478,32 @@ def _grid(doc: dict[str, Any]) -> Iterator[tuple[str, Any]]:
             yield f"grid job {n} ({label})", {**fixed, **obj, **chosen}
 
 
+class _DuplicateKey(ValueError):
+    """A JSON object that names one key twice (``json`` would keep the last silently)."""
+
+    def __init__(self, key: str) -> None:
+        super().__init__(key)
+        self.key = key
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook`` for JOBS: a dict, or :class:`_DuplicateKey` for a repeated key."""
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(k)
+        out[k] = v
+    return out
+
+
 def read_jobs(path: str) -> list[Entry]:
     """The jobs of a JOBS file (JSON Lines or a grid), checked and normalised.
 
     Raises
     ------
     InputError
-        For a file that does not read, a line that is not JSON, a bad field (naming the line
-        and the field), no job at all, or the same job twice.
+        For a file that does not read, a line that is not JSON, a bad field or one given
+        twice (naming the line and the field), no job at all, or the same job twice.
     """
     try:
         with open(path, encoding="utf-8-sig") as fh:  # -sig: a byte order mark is skipped
@@ -495,7 +513,14 @@ def read_jobs(path: str) -> list[Entry]:
     folder = os.path.dirname(os.path.abspath(path))
     raw: list[tuple[str, Any]] = []
     try:
-        whole = json.loads(text)
+        whole = json.loads(text, object_pairs_hook=_unique_keys)
+    except _DuplicateKey as exc:  # a grid's, or a line's found below
+        try:
+            whole = json.loads(text)
+        except (ValueError, RecursionError):
+            whole = None
+        if isinstance(whole, dict) and "objects" in whole:
+            raise InputError(f"JOBS grid, field {exc.key}: given twice") from None
     except (ValueError, RecursionError):  # JSON Lines, or a bad line found below
         whole = None
     if isinstance(whole, dict) and "objects" in whole:
@@ -505,7 +530,9 @@ def read_jobs(path: str) -> list[Entry]:
             if not line.strip() or line.lstrip().startswith("#"):
                 continue
             try:
-                raw.append((f"line {n}", json.loads(line)))
+                raw.append((f"line {n}", json.loads(line, object_pairs_hook=_unique_keys)))
+            except _DuplicateKey as exc:
+                raise InputError(f"JOBS line {n}, field {exc.key}: given twice") from None
             except ValueError as exc:
                 raise InputError(f"JOBS line {n}: not valid JSON ({exc})") from None
             except RecursionError:
