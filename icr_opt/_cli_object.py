@@ -127,10 +127,10 @@ def add_commands(sub: Any, raw: type[argparse.HelpFormatter]) -> None:
     )  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--samples", type=int, default=64, metavar="N",
-                   help="global search: random grasps drawn (default 64)")  # fmt: skip
+                   help="global search: random grasps drawn (default 64, at most 1,000,000)")  # fmt: skip
     p.add_argument("--starts", type=int, default=64, metavar="N",
                    help="global search: how many of them, the best by a proxy score, climb "
-                   "(default 64)")  # fmt: skip
+                   "(default 64, at most 100,000)")  # fmt: skip
     p.add_argument("--mu", type=float, default=1.0, help="friction coefficient (default 1.0)")
     p.add_argument("--cone-edges", type=int, default=8, help="friction cone edges L (default 8)")
     p.add_argument("--soft-mu", type=float, default=None, metavar="MU_T",
@@ -378,7 +378,12 @@ def cmd_prototype(a: argparse.Namespace) -> Any:
         _nonneg("--soft-mu", a.soft_mu)
     if a.samples < 1 or a.starts < 1:
         raise InputError("--samples and --starts must be >= 1")
-    from ._limits import check_seed
+    from ._limits import MAX_PROTOTYPE_SAMPLES, MAX_PROTOTYPE_STARTS, check_seed
+
+    for opt, n, most in (("--samples", a.samples, MAX_PROTOTYPE_SAMPLES),
+                         ("--starts", a.starts, MAX_PROTOTYPE_STARTS)):  # fmt: skip
+        if n > most:
+            raise InputError(f"{opt} must be at most {most}, got {n}")
 
     check_seed(a.seed, "--seed")
     if a.fingers is not None and a.fingers < 2:

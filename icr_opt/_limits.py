@@ -6,7 +6,8 @@ Each check says what the request would cost and why it is refused, in one line:
   (areas, volumes, the centre of mass) would overflow a float;
 - more cone edges than :data:`MAX_CONE_EDGES`, or a wrench table or a centre-point hull that the
   machine's memory cannot hold (:func:`check_wrench_budget`);
-- more family members to certify than :data:`MAX_FAMILY_SAMPLES`;
+- more family members to certify than :data:`MAX_FAMILY_SAMPLES`, or a prototype search of more
+  random grasps or climbs than :data:`MAX_PROTOTYPE_SAMPLES` and :data:`MAX_PROTOTYPE_STARTS`;
 - a seed that is not a non-negative integer.
 """
 
@@ -23,6 +24,8 @@ __all__ = [
     "MAX_COORDINATE",
     "MAX_CONE_EDGES",
     "MAX_FAMILY_SAMPLES",
+    "MAX_PROTOTYPE_SAMPLES",
+    "MAX_PROTOTYPE_STARTS",
     "memory_bytes",
     "check_wrench_budget",
     "check_family_size",
@@ -38,6 +41,10 @@ MAX_COORDINATE = 1e50
 MAX_CONE_EDGES = 10_000
 #: Certifying a family member takes a hull and an LP (a millisecond or more each).
 MAX_FAMILY_SAMPLES = 1_000_000
+#: A prototype search scores each random grasp on a small hull (a millisecond or so) and climbs
+#: from the best ones (a hull per step, tens of steps): bounds far above any useful search.
+MAX_PROTOTYPE_SAMPLES = 1_000_000
+MAX_PROTOTYPE_STARTS = 100_000
 #: Seconds a family member takes at least (stage 1: a small hull and one LP).
 SECONDS_PER_MEMBER = 1e-3
 

@@ -483,6 +483,7 @@ def prototype(
     InputError
         Bad parameters, or a mesh with fewer valid vertices than fingers.
     """
+    from ._limits import MAX_PROTOTYPE_SAMPLES, MAX_PROTOTYPE_STARTS
     from ._validate import integer, real
     from .contact import ContactModel
     from .grasp import surface_wrenches
@@ -499,8 +500,8 @@ def prototype(
             raise InputError(f"{len(targets)} near points for {fingers} fingers: give one each")
         fingers = len(targets)
     F = integer("the number of fingers", 4 if fingers is None else fingers, minimum=2)
-    samples = integer("samples", samples, minimum=1)
-    starts = integer("starts", starts, minimum=1)
+    samples = integer("samples", samples, minimum=1, maximum=MAX_PROTOTYPE_SAMPLES)
+    starts = integer("starts", starts, minimum=1, maximum=MAX_PROTOTYPE_STARTS)
     polish = integer("polish", polish, minimum=0)
     cw = surface.conventions.center_wrench if center_wrench is None else bool(center_wrench)
     model = ContactModel(mu, cone_edges, cw, soft_mu)

@@ -120,6 +120,8 @@ def test_prototype_choice_errors(capsys, args: list[str], match: str) -> None:
     [
         (["--seed", "-1"], "--seed must be a non-negative integer, not -1"),
         (["--samples", "0"], "--samples and --starts must be >= 1"),
+        (["--samples", "100000000000"], "--samples must be at most 1000000, got 100000000000"),
+        (["--starts", "1000001"], "--starts must be at most 100000"),
     ],
 )
 def test_prototype_command_bad_numbers(capsys, args: list[str], match: str) -> None:

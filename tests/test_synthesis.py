@@ -293,3 +293,10 @@ def test_load_task_formats(tmp_path, ball) -> None:
             load_task(tmp_path / name)
     with pytest.raises(InputError, match="not found"):
         load_task(tmp_path / "missing.json")
+
+
+def test_prototype_refuses_an_absurd_search_before_it_starts(ball) -> None:
+    with pytest.raises(icr_opt.InputError, match="samples must be <= 1000000"):
+        icr_opt.prototype(ball, samples=10**12)
+    with pytest.raises(icr_opt.InputError, match="starts must be <= 100000"):
+        icr_opt.prototype(ball, starts=10**6)
