@@ -35,37 +35,38 @@ From the blocks:
 - the **speedup** of 2 workers over 1: of each executor's time over its own block's serial loop,
   the 1-worker one over the 2-worker one (target >= 1.7 on 2 cores).
 
-and, in the last phase, **the per-job overhead paired job by job**. The machine's speed swings
-within seconds, so even blocks of a few jobs, run back to back, differ by 10-20 % in either
-direction, and the overhead's interval stays wider than its target. The *paired phase* takes
-the pairs closer: a warm 1-worker executor (the pool, then the LocalCluster, one alive at a
-time) and this process run the same job one after the other (in a random order), ``--pairs``
-rounds of the 20 jobs; each pair's overhead is the executor's wall time for that job alone
-(submitted, run in the worker, its result back here) less the plain loop's time for it. A job
-sent alone pays the whole round trip, which a batch overlaps with the next job (the pool keeps
-one job queued ahead, Dask sends the next task before it fetches a result), so this is an upper
-bound of the steady per-job overhead of a long batch. It leaves out what a call pays once,
-which the blocks include: the pool's cold start, and the first touch of the memory a fresh
-worker grows into (``benchmarks.fresh_memory``). Beside it, its two parts: the job's own time in
-the worker less this process's, and the round trip (wall time less the job's own time).
+The machine's speed also swings within seconds: blocks of even 5 jobs, run back to back, differ
+by 10-20 % either way, so the blocks' overhead interval stays wider than its target. The last
+phase, **the paired phase**, pairs at the scale of one job instead: a warm 1-worker executor
+(the pool and the LocalCluster, one alive at a time, in a random order) and this process run
+the same job one right after the other (in a random order), ``--pairs`` rounds of the 20 jobs.
+Each pair's **overhead** is the executor's wall time for that job alone (sent, run in the
+worker, its result back here) less this process's time for it. A job sent alone pays the whole
+round trip, which a batch overlaps with the next job (the pool keeps one job queued ahead, Dask
+sends the next task before it fetches a result): this is an upper bound of a long batch's
+steady per-job overhead. It leaves out what a call pays once, which the blocks include: the
+pool's cold start, and the first touch of the memory a fresh worker grows into
+(``benchmarks.fresh_memory``). Beside it, its two parts: the job's own time in the worker less
+this process's, and the round trip (wall time less the job's own time).
 
-This process runs its jobs with glibc's default malloc, as a user's own loop does, and the
-workers keep freed memory for their next job (:mod:`icr_opt._malloc`), which saves them page
-faults; ``--keep-freed-memory`` gives this process the workers' setting, so that the comparison
-is of the executors' machinery alone.
+The workers keep freed memory for their next job (:mod:`icr_opt._malloc`), which saves them
+page faults. The blocks' serial loop runs with glibc's default malloc, as a user's own loop
+does (``--keep-freed-memory`` gives it the workers' setting). The paired phase gives this
+process the workers' setting before it starts, so that it compares the executors alone: with
+glibc's default the same jobs ran here a median 6 % slower than in the workers, which would
+flatter the executors.
 
-All are quoted as the median over the repeats (or pairs), with their range and a distribution-free 95 %
-confidence interval of the median (from order statistics: :func:`median_ci`). A target is
+Each figure is the median over the repeats (or pairs), with its range and a distribution-free
+95 % confidence interval of the median (from order statistics: :func:`median_ci`). A target is
 *met* when the whole interval meets it, *missed* when none of it does, and *undecided* (run
-more repeats) otherwise: single blocks swing by 20-40 % on this VM, so a median of a few
-blocks decides nothing near a 5 % target. Beside them: the overhead measured within each run
-(wall time less the jobs' own times, the machinery's own cost, which drift moves least), and
-each executor's median times. Regions are checked identical everywhere.
+more repeats) otherwise: single blocks swing by 20-40 % on this VM, so a median of a few blocks
+decides nothing near a 5 % target. Beside them: the overhead measured within each run (wall
+time less the jobs' own times, the machinery's own cost, which drift moves least), and each
+executor's median times. Regions are checked identical everywhere.
 
-    python -m benchmarks.batch --repeats 21                  # 20 grasps, about 16 minutes
+    python -m benchmarks.batch --repeats 21 --pairs 10       # 20 grasps, about 25 minutes
     python -m benchmarks.batch --repeats 21 --phases dask_1  # one phase: overhead on Dask
     python -m benchmarks.batch --phases paired --pairs 10    # overhead paired job by job
-    python -m benchmarks.batch --phases paired --pairs 10 --keep-freed-memory
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
 """
 
@@ -194,12 +195,15 @@ def _paired_phase(
 ) -> tuple[list[dict[str, Any]], bool]:  # fmt: skip
     """The paired phase (see the module): for each executor in ``executors`` (``pool``,
     ``dask``), warm with one worker, ``rounds`` rounds of every job run once by it and once
-    here, in a random order. Each pair's times, and whether every region matched."""
+    here (with the workers' malloc setting), in a random order. Each pair's times, and whether
+    every region matched."""
+    from icr_opt._malloc import keep_freed_memory
     from icr_opt.batch import run_job
     from icr_opt.datasets import load_surface
     from icr_opt.executors import DaskRunner, PoolRunner, local_cluster
     from icr_opt.regions import compute_regions
 
+    keep_freed_memory()  # the workers' malloc setting here too: the executors alone compared
     surf = load_surface(str(DATA / f"{MODEL}.obj"), "icrcpp")
     pairs: list[dict[str, Any]] = []
     same = True
@@ -281,8 +285,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pairs", type=int, default=5,
                     help="rounds of the jobs in the paired phase (default: 5)")  # fmt: skip
     ap.add_argument("--keep-freed-memory", action="store_true",
-                    help="run this process's jobs with the workers' malloc settings "
-                    "(icr_opt._malloc), to compare the executors' machinery alone")  # fmt: skip
+                    help="run the blocks' serial loop with the workers' malloc setting "
+                    "(icr_opt._malloc; the paired phase always does)")  # fmt: skip
     ap.add_argument("--seed", type=int, default=0, help="seeds the order of blocks and runs")
     ap.add_argument("--out", default=str(HERE / "results"))
     a = ap.parse_args(argv)
@@ -486,7 +490,8 @@ def main(argv: list[str] | None = None) -> int:
                   f" {cell(row['overhead_ms'], '.1f')} |")  # fmt: skip
         print(
             f"\nThe paired phase: {a.pairs} rounds of the {n} jobs, each run alone by a warm "
-            "1-worker executor and by this process, in a random order; medians over the pairs, "
+            "1-worker executor and by this process (with the workers' malloc setting), in a "
+            "random order; medians over the pairs, "
             "with their 95 % confidence interval, and the overhead's verdict against 5 % of the "
             "median job here. A job sent alone pays the round trip that a batch overlaps: an "
             "upper bound of a long batch's steady per-job overhead."
@@ -503,7 +508,7 @@ def main(argv: list[str] | None = None) -> int:
         "pairs": pairs,
         "paired": paired,
         "paired_rounds": a.pairs,
-        "serial_loop_keeps_freed_memory": kept,
+        "serial_loop_keeps_freed_memory": kept,  # the blocks'; the paired phase's always does
         "median_job_s": job_s,
         "mesh_load_s": load_s,
         "seed": a.seed,
