@@ -3,7 +3,8 @@
 A runner takes ``(index, job)`` pairs and yields each :class:`~icr_opt.batch.JobResult` as it
 finishes. :func:`runner_for` picks one:
 
-- ``SerialRunner``: this process, one job after another (``processes=1``).
+- ``SerialRunner``: this process, one job after another (``processes=1``), in a worker thread
+  while the main thread waits, so that signals act at once.
 - ``PoolRunner``: the local process pool (the default), one worker a core. Workers start with
   ``forkserver`` where the platform has it, else ``spawn``; never a plain ``fork`` of a process
   that may hold threads. The forkserver imports the pipeline, grows one tiny region set and
@@ -31,6 +32,7 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
 from collections import Counter, deque
 from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
@@ -45,6 +47,7 @@ __all__ = [
     "PoolRunner",
     "Runner",
     "SerialRunner",
+    "job_left_running",
     "local_cluster",
     "runner_for",
 ]
@@ -83,17 +86,126 @@ class Runner:
         return self.name
 
 
+#: Seconds between two looks at its signals of a main thread that waits for a job (a signal
+#: given to the main thread cuts the wait short; one the kernel gave the job's thread waits
+#: for the next look).
+WAIT_S = 0.1
+
+#: The job threads that were still running a job when their caller was interrupted (see
+#: :func:`job_left_running`).
+_LEFT: list[threading.Event] = []
+
+
+def job_left_running() -> threading.Event | None:
+    """The "done" event of a job that a :class:`SerialRunner` left running in its thread when
+    the caller was interrupted, or None when none runs now. A process that ends then should
+    end with ``os._exit``: the thread cannot be stopped, and the interpreter's and the C
+    libraries' clean-up at exit would run under it."""
+    _LEFT[:] = [e for e in _LEFT if not e.is_set()]
+    return _LEFT[0] if _LEFT else None
+
+
+def _raise_in(thread: threading.Thread, exc: type[BaseException]) -> None:
+    """Raise ``exc`` in ``thread`` at its next bytecode (CPython's ``PyThreadState_SetAsyncExc``;
+    nothing elsewhere): a job left running stops where it would have in the main thread."""
+    try:
+        import ctypes
+
+        set_async = ctypes.pythonapi.PyThreadState_SetAsyncExc
+    except (ImportError, AttributeError):  # pragma: no cover - not CPython
+        return
+    if thread.ident is not None:
+        set_async(ctypes.c_ulong(thread.ident), ctypes.py_object(exc))
+
+
+class _JobThread:
+    """A daemon thread that runs one job at a time for the main thread, which waits for each
+    in short timed waits: Python runs signal handlers only in the main thread, between two
+    bytecodes, so a job running there inside long C code (a hull, a compiled kernel, an LP)
+    would hold Ctrl-C, SIGTERM and SIGHUP until it returned. The jobs run in the caller's
+    context variables (numpy's error state, say); the results and the exceptions come back to
+    the main thread as they are."""
+
+    def __init__(self, fn: JobFn) -> None:
+        import contextvars
+        import queue
+
+        self.fn = fn
+        self.context = contextvars.copy_context()
+        self.tasks: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self.thread = threading.Thread(target=self._loop, name="icr-opt-job", daemon=True)
+        self.thread.start()
+
+    def _loop(self) -> None:
+        try:
+            while True:
+                task = self.tasks.get()
+                if task is None:
+                    return
+                i, job, errors, box, done = task
+                try:
+                    box["result"] = self.context.run(self.fn, i, job, errors)
+                except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+                    box["exc"] = exc
+                finally:
+                    done.set()
+        except BaseException:  # noqa: BLE001 - a stop raised here (_raise_in) after its job
+            return
+
+    def call(self, i: int, job: Job, errors: str) -> JobResult:
+        """``fn(i, job, errors)`` in the thread; a signal handler that raises in the main thread
+        meanwhile (Ctrl-C's KeyboardInterrupt, the batch's SIGTERM) raises here at once, the job
+        left to stop at its next bytecode."""
+        box: dict[str, Any] = {}
+        done = threading.Event()  # not Thread.join: an interrupted join() marks it stopped
+        self.tasks.put((i, job, errors, box, done))
+        try:
+            while not done.wait(WAIT_S):
+                pass
+        except BaseException:
+            if not done.is_set():
+                _LEFT.append(done)
+                _raise_in(self.thread, KeyboardInterrupt)
+            raise
+        if "exc" in box:
+            raise box["exc"]
+        result: JobResult = box["result"]
+        return result
+
+    def stop(self) -> None:
+        """End the thread once its job (if any) is done; nothing waits for it."""
+        self.tasks.put(None)
+
+
 class SerialRunner(Runner):
-    """This process, one job after another."""
+    """This process, one job after another.
+
+    Called from the main thread, the jobs run in a worker thread while the main thread waits
+    (:class:`_JobThread`), so that a signal acts at once even while a job is inside C code
+    that releases the GIL (the compiled kernels, qhull, ``ctypes`` calls do); elsewhere, or
+    with ``thread=False``, in the calling thread. The job interrupted so is abandoned: it stops
+    at its next bytecode, and :func:`job_left_running` tells until then.
+    """
 
     name = "this process"
 
-    def __init__(self, fn: JobFn = run_job) -> None:
+    def __init__(self, fn: JobFn = run_job, thread: bool = True) -> None:
         self.fn = fn
+        self.thread = thread
 
     def run(self, tasks: Sequence[Task], errors: str) -> Generator[JobResult, None, None]:
-        for i, job in tasks:
-            yield self.fn(i, job, errors)
+        if not tasks:
+            return
+        if not self.thread or threading.current_thread() is not threading.main_thread():
+            for i, job in tasks:
+                yield self.fn(i, job, errors)
+            return
+        worker = _JobThread(self.fn)
+        try:
+            for i, job in tasks:
+                yield worker.call(i, job, errors)
+        finally:
+            worker.stop()
 
 
 # -- the local process pool -------------------------------------------------------------------

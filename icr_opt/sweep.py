@@ -54,7 +54,9 @@ temporary file a kill may leave. One run at a time holds DIR (a lock on ``DIR/.l
 
 Exit codes: 0 every job succeeded, 1 some failed (their count on stderr), 2 bad JOBS or options,
 130 interrupted (Ctrl-C), 143 or 129 on SIGTERM or SIGHUP; on each of the last three the workers
-are stopped and both logs rewritten first.
+are stopped and both logs rewritten first. With ``--processes 1`` the jobs run in a thread of
+this process while its main thread waits (:class:`icr_opt.executors.SerialRunner`), so these
+signals act at once there too, even while a job is inside C code; the job in flight is lost.
 """
 
 from __future__ import annotations
@@ -933,7 +935,37 @@ def cmd_batch(a: argparse.Namespace) -> int:
             return _sweep(a, entries, out)
     except _Terminated as exc:
         print(f"icr-opt: terminated by signal {exc.signum}", file=sys.stderr, flush=True)
+        if _job_left() is not None:
+            _end_now(128 + exc.signum)
         return 128 + exc.signum
+    except KeyboardInterrupt:
+        left = _job_left()
+        if left is not None:  # the CLI ends the process now (os._exit), as for its long commands
+            from .cli import _Abandoned
+
+            raise _Abandoned(left) from None
+        raise
+
+
+def _job_left() -> Any:
+    """The "done" event of a ``--processes 1`` job left running in its thread by a signal
+    (:func:`icr_opt.executors.job_left_running`), or None."""
+    executors = sys.modules.get("icr_opt.executors")  # not imported: no job ran
+    return executors.job_left_running() if executors is not None else None
+
+
+def _end_now(code: int) -> None:
+    """End the process with ``code`` at once: the logs are rewritten, and a job left running in
+    its thread (inside C code) can neither be stopped nor be left to the interpreter's and the
+    C libraries' clean-up at exit."""
+    from ._outputs import remove_live_temporaries
+
+    remove_live_temporaries()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    finally:
+        os._exit(code)
 
 
 def _sweep(a: argparse.Namespace, entries: list[Entry], out: str) -> int:

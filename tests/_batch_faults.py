@@ -80,3 +80,32 @@ def kept_after_free(size: int = 16 << 20) -> int:
     ctypes.memset(block, 1, size)
     libc.free(block)
     return int(libc.mallinfo2().keepcost)
+
+
+#: Seconds a job held in C code by :func:`stuck_in_c` stays there.
+STUCK_S = 60.0
+
+
+def stuck_in_c(index: int, job: Job, errors: str) -> JobResult:
+    """Run the job; a job named with a path whose file does not exist yet creates it, then
+    stays :data:`STUCK_S` in one C call that no signal cuts short and that holds no GIL (a
+    second ``pthread_mutex_timedlock`` of a mutex this thread holds), as a long hull, kernel or
+    LP does: Python can run no signal handler in this thread meanwhile. Run again, the job
+    runs at once (glibc only)."""
+    import ctypes
+    import time
+    from pathlib import Path
+
+    if job.name and not Path(str(job.name)).exists():
+        Path(str(job.name)).touch()
+
+        class Timespec(ctypes.Structure):
+            _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        mutex = ctypes.create_string_buffer(64)  # zeroed: PTHREAD_MUTEX_INITIALIZER in glibc
+        assert libc.pthread_mutex_lock(mutex) == 0
+        deadline = Timespec(int(time.time() + STUCK_S), 0)  # CLOCK_REALTIME, as it wants
+        libc.pthread_mutex_timedlock(mutex, ctypes.byref(deadline))  # ETIMEDOUT, at the deadline
+        libc.pthread_mutex_unlock(mutex)
+    return run_job(index, job, errors)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
 import time
 
 import pytest
@@ -203,6 +204,41 @@ def _patch_jobs(n: int, radius: float = 0.002) -> list[dict]:
          "alpha": round(0.3 + 0.4 * k / n, 4), "tws_radius": None}
         for k in range(n)
     ]  # fmt: skip
+
+
+@pytest.mark.skipif(
+    not (sys.platform.startswith("linux") and "glibc" in (os.confstr("CS_GNU_LIBC_VERSION") or "")),
+    reason="the job is held in glibc's pthread_mutex_timedlock",
+)
+def test_ctrl_c_stops_a_serial_batch_at_once_while_a_job_is_in_c_code(
+    monkeypatch, tmp_path
+) -> None:
+    """``processes=1`` runs the jobs in a thread while the main thread waits: Ctrl-C (here
+    ``interrupt_main``) raises at once, not when the job's C code returns, and the job left
+    behind stops at its next bytecode."""
+    import _thread
+    import threading
+
+    import _batch_faults
+
+    from icr_opt.executors import SerialRunner, job_left_running
+    from icr_opt.objects import prototype_grasp
+
+    monkeypatch.setattr(_batch_faults, "STUCK_S", 4.0)
+    c = prototype_grasp("cup").tolist()
+    jobs = [Job.of({"surface": "builtin:cup", "centers": c, "name": str(tmp_path / f"stuck{k}")},
+                   {"alpha": 0.5}) for k in range(2)]  # fmt: skip
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    t = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        list(SerialRunner(_batch_faults.stuck_in_c).run(list(enumerate(jobs)), "raise"))
+    assert time.monotonic() - t < 2.0
+    assert (tmp_path / "stuck0").exists() and not (tmp_path / "stuck1").exists()
+    left = job_left_running()
+    assert left is not None and not left.is_set()
+    assert left.wait(30) and job_left_running() is None  # it stopped, never ran the next job
+    assert not (tmp_path / "stuck1").exists()
 
 
 def test_pool_retries_a_job_whose_worker_was_killed() -> None:

@@ -520,6 +520,80 @@ def test_sigterm_of_a_pool_batch_ends_it_as_ctrl_c_does(tmp_path: Path, signame:
     assert f"{len(done)} already done, 0 failed before, {16 - len(done)} to run" in out2.stderr
 
 
+@pytest.mark.skipif(
+    not (sys.platform.startswith("linux") and "glibc" in (os.confstr("CS_GNU_LIBC_VERSION") or "")),
+    reason="the job is held in glibc's pthread_mutex_timedlock",
+)
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP", "SIGINT"])
+def test_a_signal_ends_a_serial_batch_at_once_while_a_job_is_in_c_code(
+    tmp_path: Path, signame: str
+) -> None:
+    """With ``--processes 1`` the jobs run in this process: a signal that comes while a job is
+    inside long C code (here a call that holds its thread for a minute, signals or not) ends
+    the batch at once, as on the pool: 128 + the signal, the logs rewritten with the jobs done,
+    no partial result, no temporary file; the job in flight is lost, and the next run does it."""
+    import signal
+    import time
+
+    from _batch_faults import STUCK_S
+
+    marker = tmp_path / "stuck"
+    jobs = _write(tmp_path / "jobs.jsonl", [
+        {"surface": "builtin:cup", "mu": 1.0},
+        {"surface": "builtin:cup", "mu": 0.8, "name": str(marker)},  # held in C the first time
+        {"surface": "builtin:cup", "mu": 0.6},
+    ])  # fmt: skip
+    out = tmp_path / "out"
+    code = (
+        "import signal, sys\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)  # whatever pytest's parent\n"
+        "import icr_opt.executors as ex\n"
+        "from _batch_faults import stuck_in_c\n"
+        "ex.runner_for = lambda *a, **k: ex.SerialRunner(stuck_in_c)\n"
+        "from icr_opt.cli import main\n"
+        f"sys.exit(main(['batch', {str(jobs)!r}, '--out', {str(out)!r}, '--processes', '1']"
+        " + sys.argv[1:]))\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+    env.pop("ICR_OPT_DEBUG", None)
+    argv = [sys.executable, "-c", code]
+    proc = subprocess.Popen([*argv, "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while not marker.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert marker.exists(), proc.communicate()[1]
+        time.sleep(0.5)  # inside the C call now
+        sig = getattr(signal, signame)
+        t = time.monotonic()
+        proc.send_signal(sig)
+        try:
+            err = proc.communicate(timeout=STUCK_S / 2)[1]
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"{signame} waited for the job's C code to return")
+        took = time.monotonic() - t
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == (130 if sig == signal.SIGINT else 128 + sig), err
+    assert took < 10, took
+    want = "interrupted" if sig == signal.SIGINT else f"terminated by signal {int(sig)}"
+    assert err == f"icr-opt: {want}\n"
+    done = _results(out / "results")
+    assert len(done) == 1 and json.loads(done[0].read_text())["regions"]
+    assert [r["status"] for r in _rows(out)] == ["ok", "pending", "pending"]
+    assert (out / "errors.jsonl").read_text() == ""
+    temporaries = [
+        f for d in (out, out / "results") for f in d.iterdir() if f.name.startswith(".icr-")
+    ]
+    assert temporaries == []
+    again = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, env=env, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert "1 already done, 0 failed before, 2 to run" in again.stderr
+
+
 def test_batch_help_has_an_example(capsys) -> None:
     with pytest.raises(SystemExit) as exc:
         main(["batch", "--help"])
