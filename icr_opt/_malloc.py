@@ -8,25 +8,34 @@ RedCup_5k patch jobs (r = 5 mm), against under 8,000 and 0.02 s with the setting
 
 :func:`keep_freed_memory` keeps a worker's memory for its next job instead: blocks up to
 :data:`MMAP_THRESHOLD` come from the heap, and up to :data:`TRIM_THRESHOLD` of free heap stays
-mapped (larger arrays are still mapped and unmapped one by one). It changes nothing under
-another C library, or where the user has set glibc's own ``MALLOC_MMAP_THRESHOLD_`` or
-``MALLOC_TRIM_THRESHOLD_`` (Dask's nanny sets the latter unless told not to,
-:data:`icr_opt.executors.WORKER_CONFIG`).
+mapped (larger arrays are still mapped and unmapped one by one). A job run in a thread of
+its own (``icr-opt batch --processes 1``, :class:`icr_opt.executors.SerialRunner`) takes its
+memory from that thread's arena, made of heaps of :data:`TOP_PAD` each, and glibc unmaps a heap
+as soon as it is empty, whatever the trim threshold, unless the top pad is a heap's size: so
+it is (on the main thread's heap it only keeps that much more after a trim). It changes
+nothing under another C library, or where the user has set glibc's own
+``MALLOC_MMAP_THRESHOLD_`` or ``MALLOC_TRIM_THRESHOLD_`` (Dask's nanny sets the latter unless
+told not to, :data:`icr_opt.executors.WORKER_CONFIG`); a ``MALLOC_TOP_PAD_`` of the user's
+keeps their pad.
 """
 
 from __future__ import annotations
 
 import os
 
-__all__ = ["MMAP_THRESHOLD", "TRIM_THRESHOLD", "keep_freed_memory"]
+__all__ = ["MMAP_THRESHOLD", "TOP_PAD", "TRIM_THRESHOLD", "keep_freed_memory"]
 
 #: Bytes: blocks this size or smaller come from the heap (glibc's ceiling for this setting on
 #: 64-bit systems, ``DEFAULT_MMAP_THRESHOLD_MAX``).
 MMAP_THRESHOLD = 32 << 20
 #: Bytes of free memory at the top of the heap kept mapped for the next job.
 TRIM_THRESHOLD = 256 << 20
+#: Bytes of free memory kept on top of a heap: that of a thread's arena is unmapped once empty
+#: unless this is as large as the heap (``HEAP_MAX_SIZE``, twice glibc's mmap ceiling).
+TOP_PAD = 2 * MMAP_THRESHOLD
 
 _M_TRIM_THRESHOLD = -1  # glibc's mallopt parameter numbers (malloc.h)
+_M_TOP_PAD = -2
 _M_MMAP_THRESHOLD = -3
 _ENV = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")
 
@@ -50,6 +59,7 @@ def keep_freed_memory() -> bool:
         return False
     mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
     mallopt.restype = ctypes.c_int
-    mapped = mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)  # both are set, whatever the first says
+    mapped = mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)  # all are set, whatever the first says
     trimmed = mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD)
-    return bool(mapped and trimmed)
+    padded = "MALLOC_TOP_PAD_" in os.environ or mallopt(_M_TOP_PAD, TOP_PAD)
+    return bool(mapped and trimmed and padded)

@@ -109,3 +109,43 @@ def stuck_in_c(index: int, job: Job, errors: str) -> JobResult:
         libc.pthread_mutex_timedlock(mutex, ctypes.byref(deadline))  # ETIMEDOUT, at the deadline
         libc.pthread_mutex_unlock(mutex)
     return run_job(index, job, errors)
+
+
+def kept_in_a_thread(size: int = 160 << 20, block: int = 8 << 20) -> tuple[int, int]:
+    """Bytes of heap glibc's malloc holds for a new thread that has written ``size`` bytes in
+    blocks of ``block`` and then freed them, and the bytes it held with the blocks in use
+    (``mallinfo2().arena``, less what it was before): the thread's own arena, whose 64 MiB
+    heaps glibc unmaps as each empties unless told to keep them. (-1, -1) where the C library
+    has no ``mallinfo2``."""
+    import ctypes
+    import threading
+
+    libc = ctypes.CDLL("libc.so.6")
+    if not hasattr(libc, "mallinfo2"):
+        return -1, -1
+
+    class Mallinfo2(ctypes.Structure):
+        _fields_ = [(name, ctypes.c_size_t) for name in (
+            "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks",
+            "fordblks", "keepcost")]  # fmt: skip
+
+    libc.malloc.restype = ctypes.c_void_p
+    libc.malloc.argtypes = [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    libc.mallinfo2.restype = Mallinfo2
+    box: list[int] = []
+
+    def work() -> None:
+        before = int(libc.mallinfo2().arena)
+        blocks = [libc.malloc(block) for _ in range(size // block)]
+        for b in blocks:
+            ctypes.memset(b, 1, block)
+        box.append(int(libc.mallinfo2().arena) - before)
+        for b in reversed(blocks):
+            libc.free(b)
+        box.append(int(libc.mallinfo2().arena) - before)
+
+    t = threading.Thread(target=work)
+    t.start()
+    t.join()
+    return box[1], box[0]

@@ -107,3 +107,28 @@ def test_a_batch_run_in_the_clis_own_process_keeps_freed_memory(
         " processes=1, progress=False, alpha=0.5)"
     )
     assert _kept(library) < SIZE
+
+
+def _kept_in_a_thread(env: dict[str, str]) -> tuple[int, int]:
+    code = (
+        "from icr_opt._malloc import keep_freed_memory\nassert keep_freed_memory()\n"
+        "from _batch_faults import kept_in_a_thread\nprint(*kept_in_a_thread())"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=HERE, capture_output=True, text=True, check=True,
+        timeout=60, env={**env, "PYTHONPATH": str(HERE)},
+    )  # fmt: skip
+    kept, peak = map(int, out.stdout.split()[-2:])
+    if peak < 0:
+        pytest.skip("this glibc has no mallinfo2")
+    return kept, peak
+
+
+def test_a_jobs_own_thread_keeps_its_freed_heaps() -> None:
+    """``--processes 1`` runs each job in a thread (:class:`icr_opt.executors.SerialRunner`),
+    whose arena's heaps glibc unmaps once empty unless the top pad says otherwise; a user's
+    ``MALLOC_TOP_PAD_`` wins (the control)."""
+    kept, peak = _kept_in_a_thread(_clean_env())
+    assert peak >= 64 << 20 and kept >= peak, (kept, peak)
+    kept, peak = _kept_in_a_thread({**_clean_env(), "MALLOC_TOP_PAD_": "131072"})
+    assert kept < peak - (32 << 20), (kept, peak)
