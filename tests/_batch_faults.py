@@ -87,16 +87,16 @@ STUCK_S = 60.0
 
 
 def stuck_in_c(index: int, job: Job, errors: str) -> JobResult:
-    """Run the job; a job named with a path whose file does not exist yet creates it, then
-    stays :data:`STUCK_S` in one C call that no signal cuts short and that holds no GIL (a
-    second ``pthread_mutex_timedlock`` of a mutex this thread holds), as a long hull, kernel or
-    LP does: Python can run no signal handler in this thread meanwhile. Run again, the job
-    runs at once (glibc only)."""
+    """Run the job; a job named with a path ending in ``.stuck`` whose file does not exist yet
+    creates it, then stays :data:`STUCK_S` in one C call that no signal cuts short and that
+    holds no GIL (a second ``pthread_mutex_timedlock`` of a mutex this thread holds), as a long
+    hull, kernel or LP does: Python can run no signal handler in this thread meanwhile. Run
+    again, the job runs at once (glibc only)."""
     import ctypes
     import time
     from pathlib import Path
 
-    if job.name and not Path(str(job.name)).exists():
+    if str(job.name).endswith(".stuck") and not Path(str(job.name)).exists():
         Path(str(job.name)).touch()
 
         class Timespec(ctypes.Structure):

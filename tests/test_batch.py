@@ -226,7 +226,7 @@ def test_ctrl_c_stops_a_serial_batch_at_once_while_a_job_is_in_c_code(
 
     monkeypatch.setattr(_batch_faults, "STUCK_S", 4.0)
     c = prototype_grasp("cup").tolist()
-    jobs = [Job.of({"surface": "builtin:cup", "centers": c, "name": str(tmp_path / f"stuck{k}")},
+    jobs = [Job.of({"surface": "builtin:cup", "centers": c, "name": str(tmp_path / f"{k}.stuck")},
                    {"alpha": 0.5}) for k in range(2)]  # fmt: skip
     timer = threading.Timer(0.5, _thread.interrupt_main)
     t = time.monotonic()
@@ -234,11 +234,11 @@ def test_ctrl_c_stops_a_serial_batch_at_once_while_a_job_is_in_c_code(
     with pytest.raises(KeyboardInterrupt):
         list(SerialRunner(_batch_faults.stuck_in_c).run(list(enumerate(jobs)), "raise"))
     assert time.monotonic() - t < 2.0
-    assert (tmp_path / "stuck0").exists() and not (tmp_path / "stuck1").exists()
+    assert (tmp_path / "0.stuck").exists() and not (tmp_path / "1.stuck").exists()
     left = job_left_running()
     assert left is not None and not left.is_set()
     assert left.wait(30) and job_left_running() is None  # it stopped, never ran the next job
-    assert not (tmp_path / "stuck1").exists()
+    assert not (tmp_path / "1.stuck").exists()
 
 
 def test_pool_retries_a_job_whose_worker_was_killed() -> None:

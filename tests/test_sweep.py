@@ -537,7 +537,7 @@ def test_a_signal_ends_a_serial_batch_at_once_while_a_job_is_in_c_code(
 
     from _batch_faults import STUCK_S
 
-    marker = tmp_path / "stuck"
+    marker = tmp_path / "job.stuck"
     jobs = _write(tmp_path / "jobs.jsonl", [
         {"surface": "builtin:cup", "mu": 1.0},
         {"surface": "builtin:cup", "mu": 0.8, "name": str(marker)},  # held in C the first time
