@@ -80,3 +80,72 @@ def kept_after_free(size: int = 16 << 20) -> int:
     ctypes.memset(block, 1, size)
     libc.free(block)
     return int(libc.mallinfo2().keepcost)
+
+
+#: Seconds a job held in C code by :func:`stuck_in_c` stays there.
+STUCK_S = 60.0
+
+
+def stuck_in_c(index: int, job: Job, errors: str) -> JobResult:
+    """Run the job; a job named with a path ending in ``.stuck`` whose file does not exist yet
+    creates it, then stays :data:`STUCK_S` in one C call that no signal cuts short and that
+    holds no GIL (a second ``pthread_mutex_timedlock`` of a mutex this thread holds), as a long
+    hull, kernel or LP does: Python can run no signal handler in this thread meanwhile. Run
+    again, the job runs at once (glibc only)."""
+    import ctypes
+    import time
+    from pathlib import Path
+
+    if str(job.name).endswith(".stuck") and not Path(str(job.name)).exists():
+        Path(str(job.name)).touch()
+
+        class Timespec(ctypes.Structure):
+            _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        mutex = ctypes.create_string_buffer(64)  # zeroed: PTHREAD_MUTEX_INITIALIZER in glibc
+        assert libc.pthread_mutex_lock(mutex) == 0
+        deadline = Timespec(int(time.time() + STUCK_S), 0)  # CLOCK_REALTIME, as it wants
+        libc.pthread_mutex_timedlock(mutex, ctypes.byref(deadline))  # ETIMEDOUT, at the deadline
+        libc.pthread_mutex_unlock(mutex)
+    return run_job(index, job, errors)
+
+
+def kept_in_a_thread(size: int = 160 << 20, block: int = 8 << 20) -> tuple[int, int]:
+    """Bytes of heap glibc's malloc holds for a new thread that has written ``size`` bytes in
+    blocks of ``block`` and then freed them, and the bytes it held with the blocks in use
+    (``mallinfo2().arena``, less what it was before): the thread's own arena, whose 64 MiB
+    heaps glibc unmaps as each empties unless told to keep them. (-1, -1) where the C library
+    has no ``mallinfo2``."""
+    import ctypes
+    import threading
+
+    libc = ctypes.CDLL("libc.so.6")
+    if not hasattr(libc, "mallinfo2"):
+        return -1, -1
+
+    class Mallinfo2(ctypes.Structure):
+        _fields_ = [(name, ctypes.c_size_t) for name in (
+            "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks",
+            "fordblks", "keepcost")]  # fmt: skip
+
+    libc.malloc.restype = ctypes.c_void_p
+    libc.malloc.argtypes = [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    libc.mallinfo2.restype = Mallinfo2
+    box: list[int] = []
+
+    def work() -> None:
+        before = int(libc.mallinfo2().arena)
+        blocks = [libc.malloc(block) for _ in range(size // block)]
+        for b in blocks:
+            ctypes.memset(b, 1, block)
+        box.append(int(libc.mallinfo2().arena) - before)
+        for b in reversed(blocks):
+            libc.free(b)
+        box.append(int(libc.mallinfo2().arena) - before)
+
+    t = threading.Thread(target=work)
+    t.start()
+    t.join()
+    return box[1], box[0]
