@@ -73,6 +73,7 @@ executor's median times. Regions are checked identical everywhere.
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.util
 import json
 import os
@@ -205,10 +206,14 @@ def _paired_phase(
 
     keep_freed_memory()  # the workers' malloc setting here too: the executors alone compared
     surf = load_surface(str(DATA / f"{MODEL}.obj"), "icrcpp")
+    pin = hasattr(os, "sched_setaffinity")
+    cpus = sorted(os.sched_getaffinity(0)) if pin else [None]
     pairs: list[dict[str, Any]] = []
     same = True
 
-    def here(k: int) -> tuple[float, list]:
+    def here(k: int, cpu: int | None) -> tuple[float, list]:
+        if cpu is not None:
+            os.sched_setaffinity(0, {cpu})
         t = time.perf_counter()
         res = compute_regions(surf, grasps[k], parallel=False, **common)
         return time.perf_counter() - t, [r.tolist() for r in res.regions]
@@ -217,35 +222,57 @@ def _paired_phase(
         nonlocal same
         for rnd in range(rounds):
             for k in range(len(jobs)):
-                first = rng.choice(("here", name))
+                first, cpu = rng.choice(("here", name)), rng.choice(cpus)
                 for side in (first, name if first == "here" else "here"):
                     if side == "here":
-                        main_s, mine = here(k)
+                        main_s, mine = here(k, cpu)
                     else:
-                        t = time.perf_counter()
-                        res = send(k)
-                        wall = time.perf_counter() - t
+                        wall, res = send(k, cpu)
                 same = same and mine == [r.tolist() for r in res.regions or []]
-                pairs.append(dict(executor=name, round=rnd, job=k, first=first, main_s=main_s,
-                                  wall_s=wall, worker_job_s=res.seconds))  # fmt: skip
+                pairs.append(dict(executor=name, round=rnd, job=k, first=first, cpu=cpu,
+                                  main_s=main_s, wall_s=wall, worker_job_s=res.seconds))  # fmt: skip
             print(f"paired phase, {name}: round {rnd + 1} of {rounds}", file=sys.stderr)
 
-    for name in executors:
-        if name == "pool":
-            runner = PoolRunner(1)
-            pool = runner._new_pool([jobs[0]])  # compute_many's pool, kept warm here
-            try:
-                pool.submit(run_job, 0, jobs[0], "raise").result()
-                run("pool", lambda k, p=pool: p.submit(run_job, k, jobs[k], "raise").result())
-            finally:
-                pool.shutdown()
-        else:
-            with local_cluster(1) as client:
-                client.wait_for_workers(1)
-                client.run(run_job, 0, jobs[0])
-                one = DaskRunner(client)  # each job sent alone, through the batch's own path
-                run("dask", lambda k, d=one: next(iter(d.run([(k, jobs[k])], "raise"))))
+    def on_pool(k: int, cpu: int | None) -> tuple[float, Any]:
+        t = time.perf_counter()
+        res = pool.submit(_pinned_job, cpu, k, jobs[k], "raise").result()
+        return time.perf_counter() - t, res
+
+    def on_dask(k: int, cpu: int | None) -> tuple[float, Any]:
+        one.fn = functools.partial(_pinned_job, cpu)
+        t = time.perf_counter()
+        res = next(iter(one.run([(k, jobs[k])], "raise")))
+        return time.perf_counter() - t, res
+
+    try:
+        for name in executors:
+            if name == "pool":
+                pool = PoolRunner(1)._new_pool([jobs[0]])  # compute_many's pool, kept warm here
+                try:
+                    pool.submit(run_job, 0, jobs[0], "raise").result()
+                    run("pool", on_pool)
+                finally:
+                    pool.shutdown()
+            else:
+                with local_cluster(1) as client:
+                    client.wait_for_workers(1)
+                    client.run(run_job, 0, jobs[0])
+                    one = DaskRunner(client)  # each job sent alone, by the batch's own path
+                    run("dask", on_dask)
+    finally:
+        if pin:
+            os.sched_setaffinity(0, set(cpus))
     return pairs, same
+
+
+def _pinned_job(cpu: int | None, index: int, job: Any, errors: str) -> Any:
+    """``run_job`` with the calling thread bound to ``cpu`` (None: where it is): the paired
+    phase runs both jobs of a pair on one CPU, as this VM's two CPUs differ in speed."""
+    from icr_opt.batch import run_job
+
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})
+    return run_job(index, job, errors)
 
 
 def _forget_surfaces() -> None:
