@@ -67,6 +67,7 @@ executor's median times. Regions are checked identical everywhere.
     python -m benchmarks.batch --repeats 21 --pairs 10       # 20 grasps, about 25 minutes
     python -m benchmarks.batch --repeats 21 --phases dask_1  # one phase: overhead on Dask
     python -m benchmarks.batch --phases paired --pairs 10    # overhead paired job by job
+    python -m benchmarks.batch --pooled run1/batch.json run2/batch.json  # several runs' blocks
     python -m benchmarks.batch --grasps 8 --repeats 1 --no-dask
 """
 
@@ -298,6 +299,50 @@ def _pool_startup(workers: int, folder: Path) -> float:
     return time.perf_counter() - t
 
 
+def block_figures(doc: dict[str, Any]) -> dict[str, dict[str, list[float]]]:
+    """Each block's speedup (2 workers against 1) and 1-worker overhead (ms a job) in a
+    ``batch.json`` document, by executor: the values whose medians the summary quotes."""
+    n = doc["grasps"]
+    runs = {(r["block"], r["executor"], r["workers"], r["repeat"]): r for r in doc["runs"]}
+    out: dict[str, dict[str, list[float]]] = {}
+    for e in ("pool", "dask"):
+        one, two = ("pool", "pool") if e == "pool" else ("dask_1", "dask_2")
+        figs: dict[str, list[float]] = {"speedup": [], "overhead_ms": []}
+        for k in range(doc["repeats"]):
+            r1, s1 = runs.get((one, e, 1, k)), runs.get((one, "serial", 1, k))
+            r2, s2 = runs.get((two, e, 2, k)), runs.get((two, "serial", 1, k))
+            if r1 and s1:
+                figs["overhead_ms"].append((r1["started_s"] - s1["seconds"]) / n * 1e3)
+            if r1 and s1 and r2 and s2:
+                figs["speedup"].append((r1["started_s"] / s1["seconds"])
+                                       / (r2["started_s"] / s2["seconds"]))  # fmt: skip
+        out[e] = figs
+    return out
+
+
+def pooled(paths: list[str]) -> int:
+    """Print the blocks of several runs' ``batch.json`` pooled: each executor's speedup and
+    overhead, as the median over all their blocks with its 95 % interval and verdict."""
+    docs = [json.loads(Path(p).read_text()) for p in paths]
+    print("| executor | blocks | speedup 2 vs 1 | blocks | overhead ms/job vs the serial loop |")
+    print("|---|---:|---:|---:|---:|")
+    target = OVERHEAD_TARGET * statistics.median(d["median_job_s"] for d in docs) * 1e3
+    for e in ("pool", "dask"):
+        sp = [x for d in docs for x in block_figures(d)[e]["speedup"]]
+        ov = [x for d in docs for x in block_figures(d)[e]["overhead_ms"]]
+        cells = []
+        for v, t, most in ((sp, SPEEDUP_TARGET, False), (ov, target, True)):
+            if v:
+                lo, hi = median_ci(v)
+                cells += [str(len(v)), f"{statistics.median(v):.2f} [{lo:.2f}, {hi:.2f}] "
+                          f"{verdict((lo, hi), t, most, len(v))}"]  # fmt: skip
+            else:
+                cells += ["0", "-"]
+        print(f"| {e} | " + " | ".join(cells) + " |")
+    print(f"\n{len(docs)} runs pooled; overhead target {target:.1f} ms (5 % of the median job).")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -316,7 +361,11 @@ def main(argv: list[str] | None = None) -> int:
                     "(icr_opt._malloc; the paired phase always does)")  # fmt: skip
     ap.add_argument("--seed", type=int, default=0, help="seeds the order of blocks and runs")
     ap.add_argument("--out", default=str(HERE / "results"))
+    ap.add_argument("--pooled", nargs="+", metavar="JSON",
+                    help="print the blocks of these runs' batch.json pooled, and run nothing")  # fmt: skip
     a = ap.parse_args(argv)
+    if a.pooled:
+        return pooled(a.pooled)
     phases = [p.strip() for p in a.phases.split(",") if p.strip()]
     if not phases or set(phases) - set(PHASES):
         ap.error(f"--phases takes some of {','.join(PHASES)}, not {a.phases!r}")

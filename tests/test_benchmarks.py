@@ -151,3 +151,24 @@ def test_the_batch_benchmarks_paired_phase_runs(tmp_path: Path) -> None:
     assert row["overhead_ms"]["target"] == pytest.approx(0.05 * row["main_job_ms"])
     assert row["round_trip_ms"]["verdict"] is None
     assert "| pool | 4 |" in proc.stdout
+
+
+def test_the_batch_benchmarks_pooled_blocks_agree_with_its_summary(capsys) -> None:
+    """``--pooled`` of one run gives back that run's own medians (the committed results)."""
+    import statistics
+
+    from benchmarks.batch import block_figures, pooled
+
+    path = ROOT / "benchmarks" / "results" / "batch.json"
+    doc = json.loads(path.read_text())
+    figs = block_figures(doc)
+    for e in ("pool", "dask"):
+        assert (
+            statistics.median(figs[e]["speedup"]) == doc["summary"][f"{e}_2"]["speedup"]["median"]
+        )
+        assert statistics.median(figs[e]["overhead_ms"]) == pytest.approx(
+            doc["summary"][f"{e}_1"]["overhead_ms"]["median"]
+        )
+    assert pooled([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "| pool | 21 |" in out and "1 runs pooled" in out
