@@ -102,16 +102,13 @@ def _probe_folder(folder: str, what: str, path: str) -> None:
         raise OutputError(f"{what}: cannot write {path}: {folder} is not a folder")
     if _no_write_bits(st) or not os.access(folder, os.W_OK | os.X_OK):
         raise OutputError(f"{what}: cannot write {path}: folder {folder} is read-only")
-    probe = os.path.join(folder, _temp_name())
     try:
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        probe = _new_temp(folder)  # registered live, so that a signal's clean-up removes it
     except OSError as exc:
         raise OutputError(
             f"{what}: cannot write {path}: cannot create files in {folder} ({_reason(exc)})"
         ) from None
-    os.close(fd)
-    with contextlib.suppress(OSError):
-        os.unlink(probe)
+    _forget(probe, remove=True)
 
 
 def _check_name_length(path: str, folder: str, what: str) -> None:
@@ -306,11 +303,11 @@ def _new_temp(folder: str) -> str:
             remove_stale_temporaries(folder)
         tmp = os.path.join(folder, _temp_name())
         _LIVE.add(tmp)
-    try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666)
-    except BaseException:
-        _forget(tmp)
-        raise
+        try:  # made under the lock: a clean-up in another thread finds the file made
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666)
+        except BaseException:
+            _LIVE.discard(tmp)
+            raise
     os.close(fd)
     return tmp
 
@@ -333,9 +330,10 @@ def remove_live_temporaries() -> None:
         _CLOSING = True
         live = list(_LIVE)
         _LIVE.clear()
-    for tmp in live:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+    for _ in range(2):  # twice: a writer in another thread may open one by name in between
+        for tmp in live:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
 
 
 @contextlib.contextmanager
