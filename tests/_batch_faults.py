@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from typing import Any
 
 from icr_opt.batch import Job, JobResult, run_job
 
@@ -55,17 +56,14 @@ def forked_warm() -> tuple[str, bool]:
             "icr_opt._kernels" in sys.modules)  # fmt: skip
 
 
-def kept_after_free(size: int = 16 << 20) -> int:
-    """Bytes glibc's malloc keeps at the top of its heap once a block of ``size`` bytes, written
-    and freed, is gone (``mallinfo2().keepcost``): at least ``size`` where it keeps freed
-    memory (:func:`icr_opt._malloc.keep_freed_memory`), little where the block was mapped
-    apart and unmapped (glibc's default for blocks over 128 KiB), whatever the kernel's huge
-    pages. -1 where the C library has no ``mallinfo2``."""
+def _libc_with_mallinfo2() -> Any:
+    """glibc through ctypes, with ``malloc``, ``free`` and ``mallinfo2`` typed; None where the
+    C library has no ``mallinfo2``."""
     import ctypes
 
     libc = ctypes.CDLL("libc.so.6")
     if not hasattr(libc, "mallinfo2"):
-        return -1
+        return None
 
     class Mallinfo2(ctypes.Structure):
         _fields_ = [(name, ctypes.c_size_t) for name in (
@@ -76,6 +74,20 @@ def kept_after_free(size: int = 16 << 20) -> int:
     libc.malloc.argtypes = [ctypes.c_size_t]
     libc.free.argtypes = [ctypes.c_void_p]
     libc.mallinfo2.restype = Mallinfo2
+    return libc
+
+
+def kept_after_free(size: int = 16 << 20) -> int:
+    """Bytes glibc's malloc keeps at the top of its heap once a block of ``size`` bytes, written
+    and freed, is gone (``mallinfo2().keepcost``): at least ``size`` where it keeps freed
+    memory (:func:`icr_opt._malloc.keep_freed_memory`), little where the block was mapped
+    apart and unmapped (glibc's default for blocks over 128 KiB), whatever the kernel's huge
+    pages. -1 where the C library has no ``mallinfo2``."""
+    import ctypes
+
+    libc = _libc_with_mallinfo2()
+    if libc is None:
+        return -1
     block = libc.malloc(size)
     ctypes.memset(block, 1, size)
     libc.free(block)
@@ -120,19 +132,9 @@ def kept_in_a_thread(size: int = 160 << 20, block: int = 8 << 20) -> tuple[int, 
     import ctypes
     import threading
 
-    libc = ctypes.CDLL("libc.so.6")
-    if not hasattr(libc, "mallinfo2"):
+    libc = _libc_with_mallinfo2()
+    if libc is None:
         return -1, -1
-
-    class Mallinfo2(ctypes.Structure):
-        _fields_ = [(name, ctypes.c_size_t) for name in (
-            "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks",
-            "fordblks", "keepcost")]  # fmt: skip
-
-    libc.malloc.restype = ctypes.c_void_p
-    libc.malloc.argtypes = [ctypes.c_size_t]
-    libc.free.argtypes = [ctypes.c_void_p]
-    libc.mallinfo2.restype = Mallinfo2
     box: list[int] = []
 
     def work() -> None:

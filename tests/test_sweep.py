@@ -442,6 +442,22 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _family_until_a_result(proc: subprocess.Popen, out: Path) -> set[int]:
+    """Watch batch ``proc`` until its first result is in ``out`` (or 120 s, or it ends): the
+    pids of its children and grandchildren seen meanwhile (its workers, their forkserver)."""
+    import time
+
+    family: set[int] = set()
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        for c in _children(proc.pid):
+            family |= {c, *_children(c)}
+        if (out / "results").is_dir() and _results(out / "results"):
+            break
+        time.sleep(0.01)
+    return family
+
+
 @requires_reference
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the workers")
 def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path: Path) -> None:
@@ -458,14 +474,7 @@ def test_sigkill_of_a_pool_batch_leaves_no_worker_and_no_partial_result(tmp_path
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
         env={**os.environ, "TMPDIR": str(tmp)},
     )  # fmt: skip
-    family: set[int] = set()
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        for c in _children(proc.pid):
-            family |= {c, *_children(c)}
-        if (out / "results").is_dir() and _results(out / "results"):
-            break
-        time.sleep(0.01)
+    family = _family_until_a_result(proc, out)
     proc.send_signal(signal.SIGKILL)
     try:  # the batch stays a zombie (not waited for) while its workers must see it has ended
         done = _results(out / "results")
@@ -498,14 +507,7 @@ def test_sigterm_of_a_pool_batch_ends_it_as_ctrl_c_does(tmp_path: Path, signame:
     env = {**os.environ, "TMPDIR": str(tmp)}
     proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, env=env)  # fmt: skip
-    family: set[int] = set()
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        for c in _children(proc.pid):
-            family |= {c, *_children(c)}
-        if (out / "results").is_dir() and _results(out / "results"):
-            break
-        time.sleep(0.01)
+    family = _family_until_a_result(proc, out)
     sig = getattr(signal, signame)
     proc.send_signal(sig)
     err = proc.communicate(timeout=60)[1]
