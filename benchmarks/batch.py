@@ -299,6 +299,14 @@ def _pool_startup(workers: int, folder: Path) -> float:
     return time.perf_counter() - t
 
 
+def spread(values: list[float], target: float | None, at_most: bool) -> dict[str, Any]:
+    """Median, range and 95 % interval of ``values``; the verdict, where there is a target."""
+    ci = median_ci(values)
+    return dict(median=statistics.median(values), min=min(values), max=max(values),
+                ci95=list(ci), target=target,
+                verdict=None if target is None else verdict(ci, target, at_most, len(values)))  # fmt: skip
+
+
 def block_figures(doc: dict[str, Any]) -> dict[str, dict[str, list[float]]]:
     """Each block's speedup (2 workers against 1) and 1-worker overhead (ms a job) in a
     ``batch.json`` document, by executor: the values whose medians the summary quotes."""
@@ -333,9 +341,9 @@ def pooled(paths: list[str]) -> int:
         cells = []
         for v, t, most in ((sp, SPEEDUP_TARGET, False), (ov, target, True)):
             if v:
-                lo, hi = median_ci(v)
-                cells += [str(len(v)), f"{statistics.median(v):.2f} [{lo:.2f}, {hi:.2f}] "
-                          f"{verdict((lo, hi), t, most, len(v))}"]  # fmt: skip
+                f = spread(v, t, most)
+                lo, hi = f["ci95"]
+                cells += [str(len(v)), f"{f['median']:.2f} [{lo:.2f}, {hi:.2f}] {f['verdict']}"]
             else:
                 cells += ["0", "-"]
         print(f"| {e} | " + " | ".join(cells) + " |")
@@ -457,25 +465,9 @@ def main(argv: list[str] | None = None) -> int:
 
     same = paired_same and all(r == regions["serial"] for r in regions.values())
 
-    def at(block: str, executor: str, workers: int, rep: int) -> dict[str, Any]:
-        return next(r for r in runs if (r["block"], r["executor"], r["workers"], r["repeat"])
-                    == (block, executor, workers, rep))  # fmt: skip
-
-    def pair(e: str, w: int, k: int) -> tuple[float, float]:
-        """Repeat ``k``'s time of executor ``e`` with ``w`` workers (started), and its block's
-        serial loop's."""
-        block = "pool" if e == "pool" else f"dask_{w}"
-        return at(block, e, w, k)["started_s"], at(block, "serial", 1, k)["seconds"]
-
-    def spread(values: list[float], target: float | None, at_most: bool) -> dict[str, Any]:
-        """Median, range and 95 % interval of ``values``; the verdict, where there is a target."""
-        ci = median_ci(values)
-        return dict(median=statistics.median(values), min=min(values), max=max(values),
-                    ci95=list(ci), target=target,
-                    verdict=None if target is None else verdict(ci, target, at_most, len(values)))  # fmt: skip
-
     job_s = statistics.median(job_times) if job_times else None
     load_s = statistics.median(loads) if loads else None
+    blocks = block_figures(dict(grasps=n, repeats=a.repeats, runs=runs))
     summary: dict[str, Any] = {}
     for e in ("serial", "pool", "dask"):
         for w in (1, 2):
@@ -490,16 +482,13 @@ def main(argv: list[str] | None = None) -> int:
                 else statistics.median(cold_dask) if e == "dask" else None,
                 speedup=None, overhead_ms=None, overhead_in_run_ms=None,
             )  # fmt: skip
-            reps = range(a.repeats)
-            both = any(r["executor"] == e and r["workers"] == 1 for r in runs)
-            if e != "serial" and w == 2 and both:  # the pool's pairs share a block, not Dask's
-                row["speedup"] = spread([
-                    (pair(e, 1, k)[0] / pair(e, 1, k)[1]) / (pair(e, 2, k)[0] / pair(e, 2, k)[1])
-                    for k in reps], SPEEDUP_TARGET, at_most=False)  # fmt: skip
-            if e != "serial" and w == 1:
-                row["overhead_ms"] = spread([(pair(e, 1, k)[0] - pair(e, 1, k)[1]) / n * 1e3
-                                             for k in reps], OVERHEAD_TARGET * job_s * 1e3,
-                                            at_most=True)  # fmt: skip
+            figs = blocks.get(e, {})
+            if w == 2 and figs.get("speedup"):  # the pool's pairs share a block, not Dask's
+                row["speedup"] = spread(figs["speedup"], SPEEDUP_TARGET, at_most=False)
+            if w == 1 and figs.get("overhead_ms"):
+                row["overhead_ms"] = spread(
+                    figs["overhead_ms"], OVERHEAD_TARGET * job_s * 1e3, at_most=True
+                )
                 row["overhead_in_run_ms"] = statistics.median(
                     (r["started_s"] - r["jobs_seconds"]) / n * 1e3 for r in mine
                 )
